@@ -1,0 +1,9 @@
+"""Heliodon engine: photometric radiosity for architectural daylighting.
+
+Pure computation, no HTTP. The dataflow, one step per module::
+
+    Scene -> PatchSet -> FormFactors -> direct light E0 -> B (solve)
+          -> sensor illuminance -> metrics -> renders
+"""
+
+__version__ = "0.1.0"

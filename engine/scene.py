@@ -1,0 +1,566 @@
+"""The scene document, version 1 (see DESIGN.md): plain data validated in one place.
+
+A scene is JSON turned into these pydantic models. Every check that can be made on the
+document alone is made here, so that invalid input is refused before any computation
+with a message that names the field (pydantic's ``loc`` for per-field checks; the path
+written into the message for cross-references between fields).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Literal
+
+import numpy as np
+import shapely
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    FiniteFloat,
+    field_validator,
+    model_validator,
+)
+
+from .geometry import plane_frame, planarity_deviation_m, polygon_area_m2
+from .tolerances import TOL
+
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Polygon3 = Annotated[list[Vec3], Field(min_length=3, description="Vertices [m], right-hand rule gives the front side.")]
+Name = Annotated[str, Field(min_length=1, max_length=200)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_polygon(vertices: list) -> list:
+    v = np.asarray(vertices, dtype=float)
+    area = polygon_area_m2(v)
+    if area <= TOL.min_area_m2:
+        raise ValueError(f"polygon has zero area ({area:.3g} m²)")
+    dev = planarity_deviation_m(v)
+    if dev > TOL.planarity_m:
+        raise ValueError(
+            f"polygon is not planar: a vertex lies {dev:.4g} m from its plane "
+            f"(tolerance {TOL.planarity_m} m)"
+        )
+    return vertices
+
+
+def _unit(v: tuple, what: str) -> tuple:
+    a = np.asarray(v, dtype=float)
+    n = np.linalg.norm(a)
+    if not n > 0:
+        raise ValueError(f"{what} must be a non-zero vector")
+    return tuple(float(x) for x in a / n)
+
+
+# --------------------------------------------------------------------------- materials
+
+
+class Material(_Model):
+    """A Lambertian material; optionally transmitting (glazing)."""
+
+    reflectance: float = Field(
+        ge=0.0, lt=1.0, allow_inf_nan=False, description="Diffuse reflectance [0, 1) [-]."
+    )
+    transmittance: float = Field(
+        default=0.0,
+        ge=0.0,
+        lt=1.0,
+        allow_inf_nan=False,
+        description="Transmittance at normal incidence [0, 1) [-] (glazing).",
+    )
+    transmission_model: Literal["constant", "fresnel_glass"] = Field(
+        default="constant",
+        description="'constant': τ at every angle; 'fresnel_glass': angular dependence of "
+        "clear glass, τ at normal incidence as given.",
+    )
+
+    @model_validator(mode="after")
+    def _energy(self) -> Material:
+        if self.reflectance + self.transmittance > 1.0:
+            raise ValueError(
+                f"reflectance + transmittance = {self.reflectance + self.transmittance:g} > 1"
+            )
+        return self
+
+
+# ---------------------------------------------------------------------------- surfaces
+
+
+class Aperture(_Model):
+    """A polygon in its parent's plane, cut out of the parent and filled with a material."""
+
+    name: Name
+    material: Name
+    vertices: Polygon3
+
+    _v = field_validator("vertices")(_check_polygon)
+
+
+class Hole(_Model):
+    """A polygon in its parent's plane, cut out and left open."""
+
+    name: Name | None = None
+    vertices: Polygon3
+
+    _v = field_validator("vertices")(_check_polygon)
+
+
+class Surface(_Model):
+    """A planar polygon with a material; its front side faces into the room."""
+
+    name: Name
+    material: Name
+    vertices: Polygon3
+    apertures: list[Aperture] = Field(default_factory=list)
+    holes: list[Hole] = Field(default_factory=list)
+    two_sided: bool = Field(default=False, description="Both faces reflect (shades, furniture).")
+
+    _v = field_validator("vertices")(_check_polygon)
+
+    @model_validator(mode="after")
+    def _cutouts_in_parent(self) -> Surface:
+        frame = plane_frame(np.asarray(self.vertices, dtype=float))
+        parent = shapely.Polygon(frame.to_2d(np.asarray(self.vertices, dtype=float)))
+        if not parent.is_valid:
+            raise ValueError("vertices: polygon crosses itself")
+        cut = []
+        for kind, items in (("apertures", self.apertures), ("holes", self.holes)):
+            for k, item in enumerate(items):
+                v = np.asarray(item.vertices, dtype=float)
+                off = np.abs(frame.distance_m(v)).max()
+                if off > TOL.in_plane_m:
+                    raise ValueError(
+                        f"{kind}[{k}]: not in the plane of its parent surface "
+                        f"(a vertex is {off:.4g} m off the plane)"
+                    )
+                poly = shapely.Polygon(frame.to_2d(v))
+                if not poly.is_valid:
+                    raise ValueError(f"{kind}[{k}].vertices: polygon crosses itself")
+                if not parent.buffer(TOL.boundary_m).covers(poly):
+                    raise ValueError(f"{kind}[{k}]: lies outside its parent surface's boundary")
+                for j, other in cut:
+                    if other.intersection(poly).area > TOL.min_area_m2:
+                        raise ValueError(f"{kind}[{k}]: overlaps {j}")
+                cut.append((f"{kind}[{k}]", poly))
+        return self
+
+
+# -------------------------------------------------------------------------- luminaires
+
+
+class PointLuminaire(_Model):
+    """An isotropic point source: I = Φ / 4π."""
+
+    type: Literal["point"]
+    name: Name
+    position: Vec3 = Field(description="Position [m].")
+    intensity_cd: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="[cd]")
+    flux_lm: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="[lm]")
+
+    @model_validator(mode="after")
+    def _one_of(self) -> PointLuminaire:
+        if (self.intensity_cd is None) == (self.flux_lm is None):
+            raise ValueError("give exactly one of intensity_cd and flux_lm")
+        return self
+
+    @property
+    def total_intensity_cd(self) -> float:
+        """Intensity in every direction [cd]."""
+        return self.intensity_cd if self.intensity_cd is not None else self.flux_lm / (4 * np.pi)
+
+    @property
+    def total_flux_lm(self) -> float:
+        """Flux [lm]."""
+        return 4 * np.pi * self.total_intensity_cd
+
+
+class LambertianPointLuminaire(_Model):
+    """A point source with I(γ) = I₀ cos γ about its aim (a small downlight): Φ = π I₀."""
+
+    type: Literal["lambertian_point"]
+    name: Name
+    position: Vec3 = Field(description="Position [m].")
+    aim: Vec3 = Field(default=(0.0, 0.0, -1.0), description="Direction of peak intensity.")
+    intensity_cd: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="I₀ [cd]")
+    flux_lm: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="[lm]")
+
+    _aim = field_validator("aim")(lambda v: _unit(v, "aim"))
+
+    @model_validator(mode="after")
+    def _one_of(self) -> LambertianPointLuminaire:
+        if (self.intensity_cd is None) == (self.flux_lm is None):
+            raise ValueError("give exactly one of intensity_cd and flux_lm")
+        return self
+
+    @property
+    def peak_intensity_cd(self) -> float:
+        """I₀ [cd]."""
+        return self.intensity_cd if self.intensity_cd is not None else self.flux_lm / np.pi
+
+    @property
+    def total_flux_lm(self) -> float:
+        """Flux [lm]."""
+        return np.pi * self.peak_intensity_cd
+
+
+class LambertianPanel(_Model):
+    """A one-sided rectangular Lambertian emitter: L = Φ / (π A) on its front face.
+
+    Side a of ``size_m`` runs along +x, unless the normal is parallel to x, then along +y.
+    """
+
+    type: Literal["lambertian_panel"]
+    name: Name
+    center: Vec3 = Field(description="Centre [m].")
+    size_m: tuple[Annotated[float, Field(gt=0, allow_inf_nan=False)], Annotated[float, Field(gt=0, allow_inf_nan=False)]] = Field(
+        description="Side lengths (a, b) [m]."
+    )
+    normal: Vec3 = Field(default=(0.0, 0.0, -1.0), description="Emitting side's normal.")
+    flux_lm: float = Field(ge=0, allow_inf_nan=False, description="[lm]")
+
+    _n = field_validator("normal")(lambda v: _unit(v, "normal"))
+
+    @property
+    def total_flux_lm(self) -> float:
+        """Flux [lm]."""
+        return self.flux_lm
+
+    def corners_m(self) -> np.ndarray:
+        """(4, 3) corners [m], wound so the right-hand rule gives ``normal``."""
+        n = np.asarray(self.normal)
+        ref = np.array([0.0, 1.0, 0.0]) if abs(n[0]) > 1 - 1e-9 else np.array([1.0, 0.0, 0.0])
+        a_dir = ref - (ref @ n) * n
+        a_dir /= np.linalg.norm(a_dir)
+        b_dir = np.cross(n, a_dir)
+        a, b = self.size_m
+        c = np.asarray(self.center)
+        ha, hb = 0.5 * a * a_dir, 0.5 * b * b_dir
+        return np.array([c - ha - hb, c + ha - hb, c + ha + hb, c - ha + hb])
+
+
+class PhotometricFile(_Model):
+    """The text of one photometric file: exactly one of ``ies`` (LM-63) and ``ldt`` (EULUMDAT)."""
+
+    ies: str | None = Field(default=None, max_length=5_000_000)
+    ldt: str | None = Field(default=None, max_length=5_000_000)
+
+    @model_validator(mode="after")
+    def _one_of(self) -> PhotometricFile:
+        if (self.ies is None) == (self.ldt is None):
+            raise ValueError("give exactly one of ies and ldt")
+        return self
+
+
+class PhotometricLuminaire(_Model):
+    """A luminaire described by a photometric file (IES LM-63 or EULUMDAT).
+
+    With aim −z and spin 0 the C0 plane points along +x and C90 along +y; ``spin_deg``
+    turns it counter-clockwise seen from behind the luminaire looking along the aim.
+    """
+
+    type: Literal["photometric"]
+    name: Name
+    position: Vec3 = Field(description="Photometric centre [m].")
+    aim: Vec3 = Field(default=(0.0, 0.0, -1.0), description="Direction of nadir (γ = 0).")
+    spin_deg: FiniteFloat = Field(default=0.0, description="Rotation about the aim [deg].")
+    ies: str | None = Field(default=None, max_length=5_000_000, description="IES LM-63 text.")
+    ldt: str | None = Field(default=None, max_length=5_000_000, description="EULUMDAT text.")
+    file: Name | None = Field(default=None, description="Key into the scene's photometric_files.")
+    maintenance_factor: float = Field(default=1.0, gt=0, le=1, allow_inf_nan=False)
+    flux_lm: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="Rescale to this flux [lm].")
+
+    _aim = field_validator("aim")(lambda v: _unit(v, "aim"))
+
+    @model_validator(mode="after")
+    def _one_source(self) -> PhotometricLuminaire:
+        given = [x is not None for x in (self.ies, self.ldt, self.file)]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of ies, ldt and file")
+        return self
+
+
+Luminaire = Annotated[
+    PointLuminaire | LambertianPointLuminaire | LambertianPanel | PhotometricLuminaire,
+    Field(discriminator="type"),
+]
+
+
+# --------------------------------------------------------------------------------- sky
+
+
+class Location(_Model):
+    latitude_deg: float = Field(ge=-90, le=90, allow_inf_nan=False, description="[deg], north positive")
+    longitude_deg: float = Field(ge=-180, le=180, allow_inf_nan=False, description="[deg], east positive")
+    elevation_m: float = Field(default=0.0, ge=-500, le=9000, allow_inf_nan=False, description="[m]")
+
+
+class _SkyBase(_Model):
+    horizontal_illuminance_lx: float = Field(
+        gt=0,
+        allow_inf_nan=False,
+        description="Unobstructed horizontal illuminance from the sky vault alone [lx].",
+    )
+    ground_reflectance: float = Field(default=0.2, ge=0, le=1, allow_inf_nan=False)
+    sun_altitude_deg: float | None = Field(default=None, ge=-90, le=90, allow_inf_nan=False)
+    sun_azimuth_deg: float | None = Field(
+        default=None, ge=0, lt=360, allow_inf_nan=False, description="Clockwise from north [deg]."
+    )
+    location: Location | None = None
+    datetime: dt.datetime | None = Field(default=None, description="ISO 8601 with UTC offset.")
+    direct_normal_illuminance_lx: float | None = Field(
+        default=None, ge=0, allow_inf_nan=False, description="Direct sun, normal incidence [lx]."
+    )
+
+    @model_validator(mode="after")
+    def _sun(self):
+        given_angles = (self.sun_altitude_deg is None, self.sun_azimuth_deg is None)
+        if given_angles[0] != given_angles[1]:
+            raise ValueError("give both sun_altitude_deg and sun_azimuth_deg, or neither")
+        if (self.location is None) != (self.datetime is None):
+            raise ValueError("give both location and datetime, or neither")
+        if self.sun_altitude_deg is not None and self.location is not None:
+            raise ValueError("give the sun position either as angles or as location + datetime")
+        if self.datetime is not None and self.datetime.utcoffset() is None:
+            raise ValueError("datetime: needs a UTC offset, e.g. 2024-06-21T12:00:00+02:00")
+        if self.direct_normal_illuminance_lx is not None and not self.has_sun_position:
+            raise ValueError("direct_normal_illuminance_lx needs a sun position")
+        return self
+
+    @property
+    def has_sun_position(self) -> bool:
+        return self.sun_altitude_deg is not None or self.location is not None
+
+
+class UniformSky(_SkyBase):
+    type: Literal["uniform"]
+
+
+class CIEOvercastSky(_SkyBase):
+    """Moon & Spencer: L(θ) = L_z (1 + 2 cos θ) / 3."""
+
+    type: Literal["cie_overcast"]
+
+
+class CIEGeneralSky(_SkyBase):
+    """One of the 15 CIE standard general skies (ISO 15469 / CIE S 011)."""
+
+    type: Literal["cie_general"]
+    sky_type: int = Field(ge=1, le=15)
+
+    @model_validator(mode="after")
+    def _needs_sun(self) -> CIEGeneralSky:
+        if not self.has_sun_position:
+            raise ValueError("a CIE general sky needs a sun position")
+        return self
+
+
+class PerezSky(_Model):
+    """Perez all-weather sky from weather-file quantities; normalised by its own diffuse."""
+
+    type: Literal["perez"]
+    direct_normal_irradiance_w_m2: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    diffuse_horizontal_irradiance_w_m2: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    direct_normal_illuminance_lx: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    diffuse_horizontal_illuminance_lx: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+    ground_reflectance: float = Field(default=0.2, ge=0, le=1, allow_inf_nan=False)
+    sun_altitude_deg: float | None = Field(default=None, ge=-90, le=90, allow_inf_nan=False)
+    sun_azimuth_deg: float | None = Field(default=None, ge=0, lt=360, allow_inf_nan=False)
+    location: Location | None = None
+    datetime: dt.datetime | None = None
+    day_of_year: int | None = Field(default=None, ge=1, le=366)
+
+    @model_validator(mode="after")
+    def _inputs(self) -> PerezSky:
+        irr = (self.direct_normal_irradiance_w_m2, self.diffuse_horizontal_irradiance_w_m2)
+        ill = (self.direct_normal_illuminance_lx, self.diffuse_horizontal_illuminance_lx)
+        if not (all(x is not None for x in irr) or all(x is not None for x in ill)):
+            raise ValueError(
+                "give direct_normal_ and diffuse_horizontal_ as irradiance [W/m²] or "
+                "illuminance [lx]"
+            )
+        if (self.sun_altitude_deg is None) == (self.location is None):
+            raise ValueError("give the sun position as angles or as location + datetime")
+        if (self.location is None) != (self.datetime is None):
+            raise ValueError("give both location and datetime, or neither")
+        return self
+
+
+Sky = Annotated[
+    UniformSky | CIEOvercastSky | CIEGeneralSky | PerezSky, Field(discriminator="type")
+]
+
+
+# ----------------------------------------------------------------------------- sensors
+
+
+class GridSensors(_Model):
+    """A regular grid over a named surface, offset along its normal."""
+
+    type: Literal["grid"]
+    name: Name
+    surface: Name
+    height_m: float = Field(default=0.8, ge=0, allow_inf_nan=False, description="Offset along the normal [m].")
+    spacing_m: float = Field(default=0.5, gt=0, allow_inf_nan=False, description="[m]")
+    inset_m: float = Field(default=0.0, ge=0, allow_inf_nan=False, description="Margin from the edges [m].")
+
+
+class PointSensors(_Model):
+    """Points with normals (default +z); measure light arriving on the normal's side."""
+
+    type: Literal["points"]
+    name: Name
+    points: Annotated[list[Vec3], Field(min_length=1)]
+    normals: list[Vec3] | None = None
+
+    @model_validator(mode="after")
+    def _normals(self) -> PointSensors:
+        if self.normals is not None:
+            if len(self.normals) != len(self.points):
+                raise ValueError(
+                    f"normals: {len(self.normals)} given for {len(self.points)} points"
+                )
+            for k, n in enumerate(self.normals):
+                if not np.linalg.norm(n) > 0:
+                    raise ValueError(f"normals[{k}]: must be a non-zero vector")
+        return self
+
+
+SensorSet = Annotated[GridSensors | PointSensors, Field(discriminator="type")]
+
+
+# ---------------------------------------------------------------------------- settings
+
+QUALITY_PRESETS: dict[str, dict[str, float]] = {
+    "draft": {"patch_size_m": 0.5, "rays_per_patch": 128, "sensor_rays": 512},
+    "standard": {"patch_size_m": 0.25, "rays_per_patch": 256, "sensor_rays": 2048},
+    "high": {"patch_size_m": 0.15, "rays_per_patch": 1024, "sensor_rays": 8192},
+}
+
+
+class Settings(_Model):
+    """Computation settings; unset ray and patch settings come from the quality preset."""
+
+    seed: int = Field(default=0, ge=0, lt=2**63)
+    quality: Literal["draft", "standard", "high"] = "standard"
+    patch_size_m: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="Largest patch side [m].")
+    rays_per_patch: int | None = Field(default=None, ge=1, le=1_000_000)
+    sensor_rays: int | None = Field(default=None, ge=1, le=10_000_000)
+    form_factors: Literal["hemisphere", "exact"] = Field(
+        default="hemisphere",
+        description="'hemisphere': cosine-weighted rays; 'exact': contour integral with "
+        "shadow-ray visibility (O(n²), small scenes).",
+    )
+    solver: Literal["jacobi", "gauss_seidel", "southwell", "direct"] = "gauss_seidel"
+    tolerance: float = Field(default=1e-6, gt=0, lt=1, description="Relative residual to stop at.")
+    max_iterations: int = Field(default=10_000, ge=1)
+
+    def resolved(self) -> ResolvedSettings:
+        preset = QUALITY_PRESETS[self.quality]
+        return ResolvedSettings(
+            seed=self.seed,
+            patch_size_m=self.patch_size_m or preset["patch_size_m"],
+            rays_per_patch=self.rays_per_patch or int(preset["rays_per_patch"]),
+            sensor_rays=self.sensor_rays or int(preset["sensor_rays"]),
+            form_factors=self.form_factors,
+            solver=self.solver,
+            tolerance=self.tolerance,
+            max_iterations=self.max_iterations,
+        )
+
+
+class ResolvedSettings(_Model):
+    """Settings with every preset value filled in."""
+
+    seed: int
+    patch_size_m: float
+    rays_per_patch: int
+    sensor_rays: int
+    form_factors: str
+    solver: str
+    tolerance: float
+    max_iterations: int
+
+
+# ----------------------------------------------------------------------------- renders
+
+
+class View(_Model):
+    """A camera for a picture of the room."""
+
+    name: Name
+    position: Vec3 = Field(description="Camera position [m].")
+    target: Vec3 = Field(description="Point looked at [m].")
+    up: Vec3 = (0.0, 0.0, 1.0)
+    fov_deg: float = Field(default=60.0, gt=1, lt=179, description="Vertical field of view [deg].")
+    width_px: int = Field(default=1200, ge=16, le=8192)
+    height_px: int = Field(default=800, ge=16, le=8192)
+
+
+class RenderSettings(_Model):
+    """How pictures are drawn."""
+
+    enabled: bool = True
+    styles: list[Literal["natural", "false_color"]] = ["natural", "false_color"]
+    colormap: str = Field(default="inferno", max_length=50)
+    scale: Literal["linear", "log"] = "linear"
+    luminance_range_cd_m2: tuple[FiniteFloat, FiniteFloat] | None = None
+    illuminance_range_lx: tuple[FiniteFloat, FiniteFloat] | None = None
+    auto_views: bool = Field(default=True, description="Add interior, axonometric and plan views.")
+
+
+# ------------------------------------------------------------------------------- scene
+
+
+class Scene(_Model):
+    """A room: geometry, materials, luminaires, sky and sensors (scene document v1)."""
+
+    version: Literal[1] = 1
+    name: Name = "scene"
+    north_deg: FiniteFloat = Field(default=0.0, description="North, counter-clockwise from +y [deg].")
+    materials: dict[Name, Material]
+    surfaces: Annotated[list[Surface], Field(min_length=1)]
+    photometric_files: dict[Name, PhotometricFile] = Field(default_factory=dict)
+    luminaires: list[Luminaire] = Field(default_factory=list)
+    sky: Sky | None = None
+    sensors: list[SensorSet] = Field(default_factory=list)
+    settings: Settings = Field(default_factory=Settings)
+    views: list[View] = Field(default_factory=list)
+    render: RenderSettings = Field(default_factory=RenderSettings)
+
+    @model_validator(mode="after")
+    def _references(self) -> Scene:
+        def unique(items, what):
+            seen: dict[str, int] = {}
+            for k, name in items:
+                if name in seen:
+                    raise ValueError(f"{what}[{k}].name: duplicate name {name!r}")
+                seen[name] = k
+
+        element_names = []
+        for k, s in enumerate(self.surfaces):
+            if s.material not in self.materials:
+                raise ValueError(f"surfaces[{k}].material: unknown material {s.material!r}")
+            element_names.append((k, s.name))
+            for j, a in enumerate(s.apertures):
+                if a.material not in self.materials:
+                    raise ValueError(
+                        f"surfaces[{k}].apertures[{j}].material: unknown material {a.material!r}"
+                    )
+                element_names.append((k, a.name))
+        unique(element_names, "surfaces")
+        unique([(k, x.name) for k, x in enumerate(self.luminaires)], "luminaires")
+        unique([(k, x.name) for k, x in enumerate(self.sensors)], "sensors")
+        unique([(k, x.name) for k, x in enumerate(self.views)], "views")
+        surface_names = {s.name for s in self.surfaces}
+        for k, sensor in enumerate(self.sensors):
+            if sensor.type == "grid" and sensor.surface not in surface_names:
+                raise ValueError(f"sensors[{k}].surface: unknown surface {sensor.surface!r}")
+        for k, lum in enumerate(self.luminaires):
+            if lum.type == "photometric" and lum.file is not None:
+                if lum.file not in self.photometric_files:
+                    raise ValueError(f"luminaires[{k}].file: unknown photometric file {lum.file!r}")
+        return self
