@@ -13,6 +13,7 @@ only those change.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,7 +102,7 @@ def _breakpoints(values: np.ndarray, lo: float, hi: float, size_m: float) -> np.
     keep = np.concatenate([[True], np.diff(marks) > 1e-6 * max(size_m, 1e-9)])
     marks = marks[keep]
     out = [marks[:1]]
-    for a, b in zip(marks[:-1], marks[1:], strict=True):
+    for a, b in itertools.pairwise(marks):
         k = max(1, int(np.ceil((b - a) / size_m - 1e-9)))
         out.append(np.linspace(a, b, k + 1)[1:])
     return np.concatenate(out)
@@ -137,8 +138,10 @@ def grid_pieces(poly2d: shapely.Geometry, vertex_coords: np.ndarray, size_m: flo
 def _triangulate(piece: shapely.Polygon) -> tuple[np.ndarray, np.ndarray]:
     """(k, 2) vertices and (m, 3) counter-clockwise triangles of a 2-D polygon."""
     piece = shapely.orient_polygons(piece) if hasattr(shapely, "orient_polygons") else piece
-    if len(piece.interiors) == 0 and len(piece.exterior.coords) == 5 and np.isclose(
-        piece.area, shapely.envelope(piece).area
+    if (
+        len(piece.interiors) == 0
+        and len(piece.exterior.coords) == 5
+        and np.isclose(piece.area, shapely.envelope(piece).area)
     ):
         xy = np.asarray(piece.exterior.coords)[:4]
         return xy, np.array([[0, 1, 2], [0, 2, 3]])
@@ -221,13 +224,13 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
     flat = np.concatenate(patch_tris)
     patch_of_entry = np.repeat(np.arange(len(counts)), counts)
     area = np.bincount(patch_of_entry, weights=tri_area[flat], minlength=len(counts))
-    centroid = np.stack(
-        [
-            np.bincount(patch_of_entry, weights=tri_area[flat] * tri_centroid[flat, d])
-            for d in range(3)
-        ],
-        axis=1,
-    ) / area[:, None]
+    centroid = (
+        np.stack(
+            [np.bincount(patch_of_entry, weights=tri_area[flat] * tri_centroid[flat, d]) for d in range(3)],
+            axis=1,
+        )
+        / area[:, None]
+    )
     return PatchSet(
         vertices_m=vertices,
         triangles=triangles.astype(np.int64),

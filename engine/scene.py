@@ -18,15 +18,20 @@ from pydantic import (
     ConfigDict,
     Field,
     FiniteFloat,
+    ValidationError,
     field_validator,
     model_validator,
 )
+from pydantic_core import PydanticCustomError
 
-from .geometry import plane_frame, planarity_deviation_m, polygon_area_m2
+from .errors import SceneError, format_path
+from .geometry import planarity_deviation_m, plane_frame, polygon_area_m2
 from .tolerances import TOL
 
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
-Polygon3 = Annotated[list[Vec3], Field(min_length=3, description="Vertices [m], right-hand rule gives the front side.")]
+Polygon3 = Annotated[
+    list[Vec3], Field(min_length=3, description="Vertices [m], right-hand rule gives the front side.")
+]
 Name = Annotated[str, Field(min_length=1, max_length=200)]
 
 
@@ -42,10 +47,49 @@ def _check_polygon(vertices: list) -> list:
     dev = planarity_deviation_m(v)
     if dev > TOL.planarity_m:
         raise ValueError(
-            f"polygon is not planar: a vertex lies {dev:.4g} m from its plane "
-            f"(tolerance {TOL.planarity_m} m)"
+            f"polygon is not planar: a vertex lies {dev:.4g} m from its plane (tolerance {TOL.planarity_m} m)"
         )
     return vertices
+
+
+def field_error(path: tuple, reason: str) -> PydanticCustomError:
+    """An error about a field below the model being validated.
+
+    ``path`` is relative to that model; it is kept in the error's ``ctx["path"]`` so the
+    full location can be rebuilt (``load_scene`` and the service do).
+    """
+    return PydanticCustomError(
+        "invalid_field",
+        "{where}: {reason}",
+        {"where": format_path(path), "reason": reason, "path": list(path)},
+    )
+
+
+def error_path(err: dict) -> tuple:
+    """Full path of one pydantic error dict, including a ``field_error``'s own path."""
+    loc = tuple(err.get("loc", ()))
+    ctx = err.get("ctx") or {}
+    return loc + tuple(ctx.get("path", ())) if err.get("type") == "invalid_field" else loc
+
+
+def error_message(err: dict) -> str:
+    """The reason alone, without pydantic's 'Value error, ' prefix."""
+    ctx = err.get("ctx") or {}
+    if err.get("type") == "invalid_field":
+        return ctx["reason"]
+    msg = err.get("msg", "invalid")
+    return msg.removeprefix("Value error, ")
+
+
+def load_scene(data) -> Scene:
+    """Validate a scene document (dict or JSON text); raise SceneError naming the field."""
+    try:
+        if isinstance(data, str | bytes):
+            return Scene.model_validate_json(data)
+        return Scene.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise SceneError(error_path(err), error_message(err)) from exc
 
 
 def _unit(v: tuple, what: str) -> tuple:
@@ -81,9 +125,7 @@ class Material(_Model):
     @model_validator(mode="after")
     def _energy(self) -> Material:
         if self.reflectance + self.transmittance > 1.0:
-            raise ValueError(
-                f"reflectance + transmittance = {self.reflectance + self.transmittance:g} > 1"
-            )
+            raise ValueError(f"reflectance + transmittance = {self.reflectance + self.transmittance:g} > 1")
         return self
 
 
@@ -126,25 +168,25 @@ class Surface(_Model):
         frame = plane_frame(np.asarray(self.vertices, dtype=float))
         parent = shapely.Polygon(frame.to_2d(np.asarray(self.vertices, dtype=float)))
         if not parent.is_valid:
-            raise ValueError("vertices: polygon crosses itself")
+            raise field_error(("vertices",), "polygon crosses itself")
         cut = []
         for kind, items in (("apertures", self.apertures), ("holes", self.holes)):
             for k, item in enumerate(items):
                 v = np.asarray(item.vertices, dtype=float)
                 off = np.abs(frame.distance_m(v)).max()
                 if off > TOL.in_plane_m:
-                    raise ValueError(
-                        f"{kind}[{k}]: not in the plane of its parent surface "
-                        f"(a vertex is {off:.4g} m off the plane)"
+                    raise field_error(
+                        (kind, k, "vertices"),
+                        f"not in the plane of its parent surface (a vertex is {off:.4g} m off the plane)",
                     )
                 poly = shapely.Polygon(frame.to_2d(v))
                 if not poly.is_valid:
-                    raise ValueError(f"{kind}[{k}].vertices: polygon crosses itself")
+                    raise field_error((kind, k, "vertices"), "polygon crosses itself")
                 if not parent.buffer(TOL.boundary_m).covers(poly):
-                    raise ValueError(f"{kind}[{k}]: lies outside its parent surface's boundary")
+                    raise field_error((kind, k, "vertices"), "lies outside its parent surface's boundary")
                 for j, other in cut:
                     if other.intersection(poly).area > TOL.min_area_m2:
-                        raise ValueError(f"{kind}[{k}]: overlaps {j}")
+                        raise field_error((kind, k, "vertices"), f"overlaps {j}")
                 cut.append((f"{kind}[{k}]", poly))
         return self
 
@@ -216,9 +258,9 @@ class LambertianPanel(_Model):
     type: Literal["lambertian_panel"]
     name: Name
     center: Vec3 = Field(description="Centre [m].")
-    size_m: tuple[Annotated[float, Field(gt=0, allow_inf_nan=False)], Annotated[float, Field(gt=0, allow_inf_nan=False)]] = Field(
-        description="Side lengths (a, b) [m]."
-    )
+    size_m: tuple[
+        Annotated[float, Field(gt=0, allow_inf_nan=False)], Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    ] = Field(description="Side lengths (a, b) [m].")
     normal: Vec3 = Field(default=(0.0, 0.0, -1.0), description="Emitting side's normal.")
     flux_lm: float = Field(ge=0, allow_inf_nan=False, description="[lm]")
 
@@ -271,7 +313,9 @@ class PhotometricLuminaire(_Model):
     ldt: str | None = Field(default=None, max_length=5_000_000, description="EULUMDAT text.")
     file: Name | None = Field(default=None, description="Key into the scene's photometric_files.")
     maintenance_factor: float = Field(default=1.0, gt=0, le=1, allow_inf_nan=False)
-    flux_lm: float | None = Field(default=None, ge=0, allow_inf_nan=False, description="Rescale to this flux [lm].")
+    flux_lm: float | None = Field(
+        default=None, ge=0, allow_inf_nan=False, description="Rescale to this flux [lm]."
+    )
 
     _aim = field_validator("aim")(lambda v: _unit(v, "aim"))
 
@@ -325,7 +369,7 @@ class _SkyBase(_Model):
         if self.sun_altitude_deg is not None and self.location is not None:
             raise ValueError("give the sun position either as angles or as location + datetime")
         if self.datetime is not None and self.datetime.utcoffset() is None:
-            raise ValueError("datetime: needs a UTC offset, e.g. 2024-06-21T12:00:00+02:00")
+            raise field_error(("datetime",), "needs a UTC offset, e.g. 2024-06-21T12:00:00+02:00")
         if self.direct_normal_illuminance_lx is not None and not self.has_sun_position:
             raise ValueError("direct_normal_illuminance_lx needs a sun position")
         return self
@@ -379,8 +423,7 @@ class PerezSky(_Model):
         ill = (self.direct_normal_illuminance_lx, self.diffuse_horizontal_illuminance_lx)
         if not (all(x is not None for x in irr) or all(x is not None for x in ill)):
             raise ValueError(
-                "give direct_normal_ and diffuse_horizontal_ as irradiance [W/m²] or "
-                "illuminance [lx]"
+                "give direct_normal_ and diffuse_horizontal_ as irradiance [W/m²] or illuminance [lx]"
             )
         if (self.sun_altitude_deg is None) == (self.location is None):
             raise ValueError("give the sun position as angles or as location + datetime")
@@ -389,9 +432,7 @@ class PerezSky(_Model):
         return self
 
 
-Sky = Annotated[
-    UniformSky | CIEOvercastSky | CIEGeneralSky | PerezSky, Field(discriminator="type")
-]
+Sky = Annotated[UniformSky | CIEOvercastSky | CIEGeneralSky | PerezSky, Field(discriminator="type")]
 
 
 # ----------------------------------------------------------------------------- sensors
@@ -403,7 +444,9 @@ class GridSensors(_Model):
     type: Literal["grid"]
     name: Name
     surface: Name
-    height_m: float = Field(default=0.8, ge=0, allow_inf_nan=False, description="Offset along the normal [m].")
+    height_m: float = Field(
+        default=0.8, ge=0, allow_inf_nan=False, description="Offset along the normal [m]."
+    )
     spacing_m: float = Field(default=0.5, gt=0, allow_inf_nan=False, description="[m]")
     inset_m: float = Field(default=0.0, ge=0, allow_inf_nan=False, description="Margin from the edges [m].")
 
@@ -420,12 +463,10 @@ class PointSensors(_Model):
     def _normals(self) -> PointSensors:
         if self.normals is not None:
             if len(self.normals) != len(self.points):
-                raise ValueError(
-                    f"normals: {len(self.normals)} given for {len(self.points)} points"
-                )
+                raise field_error(("normals",), f"{len(self.normals)} given for {len(self.points)} points")
             for k, n in enumerate(self.normals):
                 if not np.linalg.norm(n) > 0:
-                    raise ValueError(f"normals[{k}]: must be a non-zero vector")
+                    raise field_error(("normals", k), "must be a non-zero vector")
         return self
 
 
@@ -435,9 +476,9 @@ SensorSet = Annotated[GridSensors | PointSensors, Field(discriminator="type")]
 # ---------------------------------------------------------------------------- settings
 
 QUALITY_PRESETS: dict[str, dict[str, float]] = {
-    "draft": {"patch_size_m": 0.5, "rays_per_patch": 128, "sensor_rays": 512},
-    "standard": {"patch_size_m": 0.25, "rays_per_patch": 256, "sensor_rays": 2048},
-    "high": {"patch_size_m": 0.15, "rays_per_patch": 1024, "sensor_rays": 8192},
+    "draft": {"patch_size_m": 0.5, "rays_per_patch": 256, "sensor_rays": 512},
+    "standard": {"patch_size_m": 0.25, "rays_per_patch": 1024, "sensor_rays": 2048},
+    "high": {"patch_size_m": 0.15, "rays_per_patch": 4096, "sensor_rays": 8192},
 }
 
 
@@ -446,7 +487,9 @@ class Settings(_Model):
 
     seed: int = Field(default=0, ge=0, lt=2**63)
     quality: Literal["draft", "standard", "high"] = "standard"
-    patch_size_m: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="Largest patch side [m].")
+    patch_size_m: float | None = Field(
+        default=None, gt=0, allow_inf_nan=False, description="Largest patch side [m]."
+    )
     rays_per_patch: int | None = Field(default=None, ge=1, le=1_000_000)
     sensor_rays: int | None = Field(default=None, ge=1, le=10_000_000)
     form_factors: Literal["hemisphere", "exact"] = Field(
@@ -454,7 +497,7 @@ class Settings(_Model):
         description="'hemisphere': cosine-weighted rays; 'exact': contour integral with "
         "shadow-ray visibility (O(n²), small scenes).",
     )
-    solver: Literal["jacobi", "gauss_seidel", "southwell", "direct"] = "gauss_seidel"
+    solver: Literal["jacobi", "gauss_seidel", "southwell", "direct"] = "jacobi"
     tolerance: float = Field(default=1e-6, gt=0, lt=1, description="Relative residual to stop at.")
     max_iterations: int = Field(default=10_000, ge=1)
 
@@ -537,18 +580,18 @@ class Scene(_Model):
             seen: dict[str, int] = {}
             for k, name in items:
                 if name in seen:
-                    raise ValueError(f"{what}[{k}].name: duplicate name {name!r}")
+                    raise field_error((what, k, "name"), f"duplicate name {name!r}")
                 seen[name] = k
 
         element_names = []
         for k, s in enumerate(self.surfaces):
             if s.material not in self.materials:
-                raise ValueError(f"surfaces[{k}].material: unknown material {s.material!r}")
+                raise field_error(("surfaces", k, "material"), f"unknown material {s.material!r}")
             element_names.append((k, s.name))
             for j, a in enumerate(s.apertures):
                 if a.material not in self.materials:
-                    raise ValueError(
-                        f"surfaces[{k}].apertures[{j}].material: unknown material {a.material!r}"
+                    raise field_error(
+                        ("surfaces", k, "apertures", j, "material"), f"unknown material {a.material!r}"
                     )
                 element_names.append((k, a.name))
         unique(element_names, "surfaces")
@@ -558,9 +601,9 @@ class Scene(_Model):
         surface_names = {s.name for s in self.surfaces}
         for k, sensor in enumerate(self.sensors):
             if sensor.type == "grid" and sensor.surface not in surface_names:
-                raise ValueError(f"sensors[{k}].surface: unknown surface {sensor.surface!r}")
+                raise field_error(("sensors", k, "surface"), f"unknown surface {sensor.surface!r}")
         for k, lum in enumerate(self.luminaires):
             if lum.type == "photometric" and lum.file is not None:
                 if lum.file not in self.photometric_files:
-                    raise ValueError(f"luminaires[{k}].file: unknown photometric file {lum.file!r}")
+                    raise field_error(("luminaires", k, "file"), f"unknown photometric file {lum.file!r}")
         return self

@@ -1,0 +1,215 @@
+"""The geometry artefact — patches, form factors, sensor layouts and gather weights — and
+its cache.
+
+These depend on the geometry and the ray settings only, not on reflectances or light
+sources, so a run that changes only materials, luminaires or the sky reuses them and pays
+only for direct light and the solve. The key is a SHA-256 of exactly what they depend on.
+The cache keeps recent artefacts in memory and, given a directory, on disk as ``.npz``
+(arrays only, no pickle) — safe to share between processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections import OrderedDict
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import __version__
+from .formfactors import FormFactors
+from .geometry import PlaneFrame
+from .patches import Element, PatchSet
+from .scene import ResolvedSettings, Scene
+from .sensors import Gather, GridLayout, SensorLayout
+
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class GeometryArtefact:
+    """Everything that depends on geometry and ray settings alone."""
+
+    key: str
+    patches: PatchSet
+    form_factors: FormFactors
+    layouts: tuple[SensorLayout, ...]
+    gather: Gather
+    build_seconds: dict
+
+
+def geometry_key(scene: Scene, settings: ResolvedSettings) -> str:
+    """Hash of what the geometry artefact depends on (not materials' values, not lights)."""
+    doc = {
+        "engine": __version__,
+        "format": FORMAT,
+        "surfaces": [s.model_dump(mode="json") for s in scene.surfaces],
+        "sensors": [s.model_dump(mode="json") for s in scene.sensors],
+        "settings": {
+            k: getattr(settings, k)
+            for k in ("seed", "patch_size_m", "rays_per_patch", "sensor_rays", "form_factors")
+        },
+    }
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# ------------------------------------------------------------------ (de)serialisation
+
+
+def _frame_doc(f: PlaneFrame) -> list:
+    return [f.origin_m.tolist(), f.u.tolist(), f.v.tolist(), f.normal.tolist()]
+
+
+def _frame(doc: list) -> PlaneFrame:
+    return PlaneFrame(*(np.asarray(x, dtype=float) for x in doc))
+
+
+def _put_csr(arrays: dict, prefix: str, m: sp.csr_matrix) -> None:
+    arrays[f"{prefix}.data"] = m.data
+    arrays[f"{prefix}.indices"] = m.indices
+    arrays[f"{prefix}.indptr"] = m.indptr
+    arrays[f"{prefix}.shape"] = np.asarray(m.shape)
+
+
+def _get_csr(arrays, prefix: str) -> sp.csr_matrix:
+    shape = tuple(int(x) for x in arrays[f"{prefix}.shape"])
+    return sp.csr_matrix(
+        (arrays[f"{prefix}.data"], arrays[f"{prefix}.indices"], arrays[f"{prefix}.indptr"]), shape=shape
+    )
+
+
+def save_artefact(art: GeometryArtefact, path: Path) -> None:
+    """Write the artefact to ``path`` (.npz) atomically."""
+    arrays: dict[str, np.ndarray] = {}
+    for f in fields(PatchSet):
+        if f.name != "elements":
+            arrays[f"patches.{f.name}"] = getattr(art.patches, f.name)
+    _put_csr(arrays, "ff", art.form_factors.matrix)
+    arrays["ff.escape"] = art.form_factors.escape_fraction
+    arrays["ff.back"] = art.form_factors.backface_fraction
+    _put_csr(arrays, "gather", art.gather.weights)
+    arrays["gather.escape"] = art.gather.escape_fraction
+    meta = {
+        "key": art.key,
+        "elements": [
+            {
+                **{
+                    k: getattr(e, k)
+                    for k in ("name", "material", "kind", "surface_index", "two_sided", "area_m2")
+                },
+                "frame": _frame_doc(e.frame),
+            }
+            for e in art.patches.elements
+        ],
+        "ff": {"rays": art.form_factors.rays, "method": art.form_factors.method},
+        "gather_rays": art.gather.rays_per_sensor,
+        "layouts": [],
+        "build_seconds": art.build_seconds,
+    }
+    for k, lay in enumerate(art.layouts):
+        arrays[f"layout{k}.points"] = lay.points_m
+        arrays[f"layout{k}.normals"] = lay.normals
+        entry = {"name": lay.name, "grid": None}
+        if lay.grid is not None:
+            g = lay.grid
+            arrays[f"layout{k}.ij"] = g.ij
+            entry["grid"] = {
+                "surface": g.surface,
+                "frame": _frame_doc(g.frame),
+                "shape": list(g.shape),
+                "spacing_m": g.spacing_m,
+                "outline": [o.tolist() for o in g.outline_2d_m],
+            }
+        meta["layouts"].append(entry)
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "wb") as fh:
+        np.savez(fh, **arrays)
+    os.replace(tmp, path)
+
+
+def load_artefact(path: Path) -> GeometryArtefact:
+    """Read an artefact written by ``save_artefact``."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(bytes(z["meta"]).decode())
+        elements = tuple(
+            Element(
+                **{k: e[k] for k in ("name", "material", "kind", "surface_index", "two_sided", "area_m2")},
+                frame=_frame(e["frame"]),
+            )
+            for e in meta["elements"]
+        )
+        patches = PatchSet(
+            **{f.name: z[f"patches.{f.name}"] for f in fields(PatchSet) if f.name != "elements"},
+            elements=elements,
+        )
+        ff = FormFactors(
+            _get_csr(z, "ff"), z["ff.escape"], z["ff.back"], meta["ff"]["rays"], meta["ff"]["method"]
+        )
+        gather = Gather(_get_csr(z, "gather"), z["gather.escape"], meta["gather_rays"])
+        layouts = []
+        for k, entry in enumerate(meta["layouts"]):
+            grid = None
+            if entry["grid"] is not None:
+                g = entry["grid"]
+                grid = GridLayout(
+                    g["surface"],
+                    _frame(g["frame"]),
+                    z[f"layout{k}.ij"],
+                    tuple(g["shape"]),
+                    g["spacing_m"],
+                    [np.asarray(o, dtype=float) for o in g["outline"]],
+                )
+            layouts.append(SensorLayout(entry["name"], z[f"layout{k}.points"], z[f"layout{k}.normals"], grid))
+    return GeometryArtefact(meta["key"], patches, ff, tuple(layouts), gather, meta["build_seconds"])
+
+
+class GeometryCache:
+    """Recent geometry artefacts in memory (LRU), and on disk when given a directory."""
+
+    def __init__(self, directory: Path | str | None = None, max_items: int = 8):
+        self.directory = Path(directory) if directory is not None else None
+        self.max_items = max_items
+        self._items: OrderedDict[str, GeometryArtefact] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+
+    def _path(self, key: str) -> Path | None:
+        return self.directory / f"{key}.npz" if self.directory is not None else None
+
+    def get(self, key: str) -> GeometryArtefact | None:
+        if key in self._items:
+            self._items.move_to_end(key)
+            self.hits += 1
+            return self._items[key]
+        path = self._path(key)
+        if path is not None and path.exists():
+            try:
+                art = load_artefact(path)
+            except (OSError, ValueError, KeyError, json.JSONDecodeError):
+                path.unlink(missing_ok=True)  # a damaged entry is rebuilt
+            else:
+                self._remember(art)
+                self.hits += 1
+                return art
+        self.misses += 1
+        return None
+
+    def put(self, art: GeometryArtefact) -> None:
+        self._remember(art)
+        path = self._path(art.key)
+        if path is not None:
+            save_artefact(art, path)
+
+    def _remember(self, art: GeometryArtefact) -> None:
+        self._items[art.key] = art
+        self._items.move_to_end(art.key)
+        while len(self._items) > self.max_items:
+            self._items.popitem(last=False)

@@ -1,0 +1,198 @@
+"""Direct light E₀ from luminaires, on patches and sensors, with shadow rays.
+
+Luminaires become light sources of two kinds, and this module dispatches on the kind in
+one place:
+
+- ``PointSource`` (delta position): E = I(ω) cos θ / d², one shadow ray per receiver.
+- ``AreaSource`` (a Lambertian polygon of luminance L): E = π L F, with F the exact
+  contour-integral form factor from the receiver to the polygon (no Monte Carlo noise),
+  times the fraction of shadow rays to a fixed grid of points on the polygon that arrive.
+
+Luminaires emit light but neither block nor absorb it; a housing that should cast a
+shadow is modelled as a surface.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contour import contour_form_factor
+from .patches import PatchSet
+from .rays import RayTracer
+from .sampling import (
+    cosine_directions,
+    rotated_samples,
+    sobol_points,
+    uniform_sphere_directions,
+)
+from .scene import LambertianPanel, LambertianPointLuminaire, PointLuminaire, Scene
+
+AREA_VISIBILITY_GRID = 3  # shadow-ray targets per side of an area source
+
+
+@dataclass(frozen=True)
+class PointSource:
+    """A source at a point; ``intensity_cd(directions (m, 3)) -> (m,)`` gives I [cd] toward
+    unit directions leaving the source."""
+
+    name: str
+    position_m: np.ndarray
+    intensity_cd: Callable[[np.ndarray], np.ndarray]
+    flux_lm: float
+    kind: str = "point"
+
+
+@dataclass(frozen=True)
+class AreaSource:
+    """A one-sided Lambertian convex polygon (front by the right-hand rule)."""
+
+    name: str
+    polygon_m: np.ndarray  # (k, 3)
+    luminance_cd_m2: float
+    flux_lm: float
+    kind: str = "area"
+
+    @property
+    def normal(self) -> np.ndarray:
+        n = np.cross(self.polygon_m[1] - self.polygon_m[0], self.polygon_m[2] - self.polygon_m[0])
+        return n / np.linalg.norm(n)
+
+    def grid_points_m(self, per_side: int) -> np.ndarray:
+        """(per_side², 3) cell centres of a per_side × per_side grid over a quadrilateral."""
+        a, b, _, d = self.polygon_m[:4]
+        s = (np.arange(per_side) + 0.5) / per_side
+        u, v = np.meshgrid(s, s)
+        return a + u.reshape(-1, 1) * (b - a) + v.reshape(-1, 1) * (d - a)
+
+
+LightSource = PointSource | AreaSource
+
+
+def isotropic(intensity_cd: float) -> Callable[[np.ndarray], np.ndarray]:
+    """I(ω) = I [cd] in every direction."""
+    return lambda dirs: np.full(len(dirs), float(intensity_cd))
+
+
+def lambertian(peak_cd: float, aim: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """I(ω) = I₀ max(0, cos γ), γ measured from ``aim`` [cd]."""
+    aim = np.asarray(aim, dtype=float)
+    return lambda dirs: peak_cd * np.clip(np.asarray(dirs) @ aim, 0.0, None)
+
+
+def light_sources(scene: Scene, photometric: Callable | None = None) -> list[LightSource]:
+    """Turn the scene's luminaires into light sources.
+
+    ``photometric(scene, luminaire) -> list[LightSource]`` handles ``photometric``
+    luminaires (photometric files); without it they are refused.
+    """
+    out: list[LightSource] = []
+    for lum in scene.luminaires:
+        if isinstance(lum, PointLuminaire):
+            out.append(
+                PointSource(
+                    lum.name,
+                    np.asarray(lum.position, float),
+                    isotropic(lum.total_intensity_cd),
+                    lum.total_flux_lm,
+                )
+            )
+        elif isinstance(lum, LambertianPointLuminaire):
+            out.append(
+                PointSource(
+                    lum.name,
+                    np.asarray(lum.position, float),
+                    lambertian(lum.peak_intensity_cd, np.asarray(lum.aim)),
+                    lum.total_flux_lm,
+                )
+            )
+        elif isinstance(lum, LambertianPanel):
+            area = lum.size_m[0] * lum.size_m[1]
+            out.append(AreaSource(lum.name, lum.corners_m(), lum.flux_lm / (np.pi * area), lum.flux_lm))
+        elif photometric is not None:
+            out.extend(photometric(scene, lum))
+        else:
+            from .errors import SceneError
+
+            raise SceneError(("luminaires",), f"luminaire type {lum.type!r} is not supported here")
+    return out
+
+
+def point_source_illuminance_lx(
+    src: PointSource, points_m: np.ndarray, normals: np.ndarray, tracer: RayTracer, offset_m: float
+) -> np.ndarray:
+    """E = I cos θ / d² [lx] at each receiver, zero where shadowed."""
+    v = src.position_m - points_m
+    d2 = np.einsum("ij,ij->i", v, v)
+    d = np.sqrt(d2)
+    w = v / np.maximum(d, 1e-300)[:, None]
+    cos = np.einsum("ij,ij->i", w, normals)
+    lit = (cos > 0) & (d > 0)
+    e = np.zeros(len(points_m))
+    if lit.any():
+        e[lit] = src.intensity_cd(-w[lit]) * cos[lit] / d2[lit]
+        on = np.flatnonzero(e > 0)
+        blocked = tracer.occluded(
+            points_m[on] + offset_m * normals[on], np.broadcast_to(src.position_m, (len(on), 3))
+        )
+        e[on[blocked]] = 0.0
+    return e
+
+
+def area_source_illuminance_lx(
+    src: AreaSource, points_m: np.ndarray, normals: np.ndarray, tracer: RayTracer, offset_m: float
+) -> np.ndarray:
+    """E = π L F × visible fraction [lx] at each receiver."""
+    f = contour_form_factor(points_m, normals, src.polygon_m[None, :, :])
+    e = np.pi * src.luminance_cd_m2 * f
+    on = np.flatnonzero(e > 0)
+    if len(on):
+        targets = src.grid_points_m(AREA_VISIBILITY_GRID)
+        k = len(targets)
+        origins = np.repeat(points_m[on] + offset_m * normals[on], k, axis=0)
+        blocked = tracer.occluded(origins, np.tile(targets, (len(on), 1))).reshape(len(on), k)
+        e[on] *= 1.0 - blocked.mean(axis=1)
+    return e
+
+
+def direct_illuminance_lx(
+    sources: list[LightSource], points_m: np.ndarray, normals: np.ndarray, tracer: RayTracer, offset_m: float
+) -> np.ndarray:
+    """Illuminance straight from every source [lx], shape (len(sources), m)."""
+    out = np.zeros((len(sources), len(points_m)))
+    for k, src in enumerate(sources):
+        if src.kind == "point":
+            out[k] = point_source_illuminance_lx(src, points_m, normals, tracer, offset_m)
+        else:
+            out[k] = area_source_illuminance_lx(src, points_m, normals, tracer, offset_m)
+    return out
+
+
+def source_loss_lm(
+    src: LightSource, patches: PatchSet, tracer: RayTracer, n_rays: int, seed: int
+) -> tuple[float, float]:
+    """Direct flux that leaves the scene, and that falls on black back faces [lm].
+
+    An independent ray estimate (rays from the source weighted by its intensity), so the
+    energy balance checks the direct-light quadrature rather than restating it.
+    """
+    from .formfactors import classify_hits
+
+    if src.flux_lm <= 0:
+        return 0.0, 0.0
+    if src.kind == "point":
+        u = sobol_points(n_rays, 2, seed)
+        dirs = uniform_sphere_directions(u)
+        weights = src.intensity_cd(dirs) * 4 * np.pi / len(dirs)
+        origins = np.broadcast_to(src.position_m, dirs.shape)
+    else:
+        u = rotated_samples(sobol_points(n_rays, 4, seed), np.zeros((1, 4)))[0]
+        a, b, _, d = src.polygon_m[:4]
+        origins = a + u[:, :1] * (b - a) + u[:, 1:2] * (d - a)
+        dirs = cosine_directions(u[None, :, 2:4], src.normal[None, :])[0]
+        weights = np.full(len(dirs), src.flux_lm / len(dirs))
+    tri, _ = tracer.intersect(np.ascontiguousarray(origins), dirs)
+    seen = classify_hits(patches, tri, dirs)
+    return float(weights[seen == -1].sum()), float(weights[seen == -2].sum())

@@ -1,0 +1,157 @@
+"""Sensors: where they are, and the geometry-only final-gather weights.
+
+A sensor's illuminance is E = E₀ (direct, exact per source) + Σ_j G_sj B_j, where G comes
+from cosine-weighted rays over the sensor's hemisphere (seeded, scrambled Sobol'): with
+pdf cos θ / π, E_indirect = π · mean(L_hit) = mean(B_hit), so G_sj is the fraction of the
+sensor's rays whose first hit is patch j. Sensor accuracy thus depends on the number of
+gather rays, not on the patch size. A sensor lying exactly on a surface measures the light
+arriving on its normal's side: its rays start a scene-scaled offset along the normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import shapely
+
+from .formfactors import classify_hits
+from .geometry import PlaneFrame, plane_frame, polygon_2d
+from .patches import PatchSet
+from .rays import RayTracer, ray_offset_m
+from .sampling import cosine_directions, rotated_samples, sobol_points
+from .scene import GridSensors, PointSensors, Scene
+
+
+@dataclass(frozen=True)
+class GridLayout:
+    """Where a grid's points lie on their surface (for maps)."""
+
+    surface: str
+    frame: PlaneFrame
+    ij: np.ndarray  # (k, 2) row, column
+    shape: tuple[int, int]
+    spacing_m: float
+    outline_2d_m: list  # list of (m, 2) arrays: the outline, then its openings
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    """points_m (k, 3) [m]; normals (k, 3) unit; grid for grid sets."""
+
+    name: str
+    points_m: np.ndarray
+    normals: np.ndarray
+    grid: GridLayout | None = None
+
+
+def _grid_axis(lo: float, hi: float, spacing_m: float) -> np.ndarray:
+    """Points at exact spacing, centred on [lo, hi]."""
+    width = hi - lo
+    count = int(np.floor(width / spacing_m + 1e-9)) + 1
+    start = lo + 0.5 * (width - (count - 1) * spacing_m)
+    return start + spacing_m * np.arange(count)
+
+
+def grid_layout(scene: Scene, sensor: GridSensors) -> SensorLayout:
+    """A grid over the named surface, ``inset_m`` from its edges and holes, lifted
+    ``height_m`` along its normal; rows along the frame's v axis, columns along u."""
+    surf = next(s for s in scene.surfaces if s.name == sensor.surface)
+    outer = np.asarray(surf.vertices, dtype=float)
+    frame = plane_frame(outer)
+    cut = [np.asarray(h.vertices, float) for h in surf.holes]
+    poly = polygon_2d(frame, outer, cut)
+    area = poly.buffer(-sensor.inset_m) if sensor.inset_m > 0 else poly
+    outline = [frame.to_2d(outer)] + [
+        frame.to_2d(np.asarray(c.vertices, float)) for c in (*surf.apertures, *surf.holes)
+    ]
+    if area.is_empty:
+        return SensorLayout(
+            sensor.name,
+            np.zeros((0, 3)),
+            np.zeros((0, 3)),
+            GridLayout(sensor.surface, frame, np.zeros((0, 2), int), (0, 0), sensor.spacing_m, outline),
+        )
+    xmin, ymin, xmax, ymax = area.bounds
+    xs = _grid_axis(xmin, xmax, sensor.spacing_m)
+    ys = _grid_axis(ymin, ymax, sensor.spacing_m)
+    jj, ii = np.meshgrid(np.arange(len(xs)), np.arange(len(ys)))
+    x, y = xs[jj.ravel()], ys[ii.ravel()]
+    keep = shapely.covers(area.buffer(1e-9 * max(1.0, sensor.spacing_m)), shapely.points(x, y))
+    pts2 = np.stack([x[keep], y[keep]], axis=1)
+    points = frame.to_3d(pts2) + sensor.height_m * frame.normal
+    normals = np.broadcast_to(frame.normal, points.shape).copy()
+    ij = np.stack([ii.ravel()[keep], jj.ravel()[keep]], axis=1)
+    grid = GridLayout(sensor.surface, frame, ij, (len(ys), len(xs)), sensor.spacing_m, outline)
+    return SensorLayout(sensor.name, points, normals, grid)
+
+
+def point_layout(sensor: PointSensors) -> SensorLayout:
+    pts = np.asarray(sensor.points, dtype=float).reshape(-1, 3)
+    if sensor.normals is None:
+        nrm = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    else:
+        nrm = np.asarray(sensor.normals, dtype=float)
+        nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    return SensorLayout(sensor.name, pts, nrm)
+
+
+def sensor_layouts(scene: Scene) -> list[SensorLayout]:
+    """Every sensor set of the scene, in document order."""
+    return [grid_layout(scene, s) if s.type == "grid" else point_layout(s) for s in scene.sensors]
+
+
+@dataclass(frozen=True)
+class Gather:
+    """Final-gather weights for all sensor points (every set, concatenated).
+
+    weights : (k, n) CSR, G_sj = fraction of sensor s's rays whose first hit is patch j
+    escape_fraction : (k,) rays that left the scene
+    rays_per_sensor : int
+    """
+
+    weights: sp.csr_matrix
+    escape_fraction: np.ndarray
+    rays_per_sensor: int
+
+    def indirect_lx(self, exitance_lm_m2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Reflected illuminance [lx] and its standard error [lx] (from the per-ray spread)."""
+        b = np.asarray(exitance_lm_m2)
+        mean = self.weights @ b
+        second = self.weights @ (b * b)
+        var = np.clip(second - mean * mean, 0.0, None)
+        return mean, np.sqrt(var / self.rays_per_sensor)
+
+
+def gather_weights(
+    patches: PatchSet, tracer: RayTracer, points_m: np.ndarray, normals: np.ndarray, rays: int, seed: int
+) -> Gather:
+    """Trace the final-gather rays of every sensor point."""
+    k = len(points_m)
+    n = patches.n_patches
+    base = sobol_points(rays, 2, seed)
+    shifts = np.random.default_rng([seed, 2]).random((k, 2))
+    offset = ray_offset_m(patches.diagonal_m)
+    chunk = max(1, (1 << 20) // rays)
+    rows, cols, counts = [], [], []
+    escape = np.zeros(k)
+    for a in range(0, k, chunk):
+        idx = np.arange(a, min(a + chunk, k))
+        dirs = cosine_directions(rotated_samples(base, shifts[idx]), normals[idx])
+        origins = np.broadcast_to((points_m[idx] + offset * normals[idx])[:, None, :], dirs.shape)
+        tri, _ = tracer.intersect(origins.reshape(-1, 3), dirs.reshape(-1, 3))
+        seen = classify_hits(patches, tri, dirs.reshape(-1, 3)).reshape(len(idx), rays)
+        escape[idx] = (seen == -1).sum(axis=1) / rays
+        ok = seen >= 0
+        key = np.broadcast_to(idx[:, None], seen.shape)[ok] * n + seen[ok]
+        uk, cnt = np.unique(key, return_counts=True)
+        rows.append(uk // n)
+        cols.append(uk % n)
+        counts.append(cnt)
+    if k == 0:
+        return Gather(sp.csr_matrix((0, n)), escape, rays)
+    g = sp.csr_matrix(
+        (np.concatenate(counts) / rays, (np.concatenate(rows), np.concatenate(cols))), shape=(k, n)
+    )
+    return Gather(g, escape, rays)

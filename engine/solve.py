@@ -1,0 +1,149 @@
+"""Solve the radiosity system  B = M + ρ (E₀ + K B)  for the exitance B [lm/m²].
+
+Written as A B = b with A = I − diag(ρ) K and b = M + ρ E₀. ``(I − ρK)⁻¹`` is never
+formed; every solver stops on the relative residual ‖b − A B‖ / ‖b‖ ≤ tolerance.
+
+- ``jacobi``: B ← D⁻¹(b − (A − D) B); one sparse product per sweep (the default).
+- ``gauss_seidel``: forward sweeps, (D + L) B ← b − U B, by a sparse triangular solve.
+- ``southwell``: progressive refinement: repeatedly shoot the patch with the most
+  unshot flux A_j r_j (Cohen et al. 1988); the residual is the unshot exitance.
+- ``direct``: sparse LU (SuperLU), for small n.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from .errors import ConvergenceError
+
+DIRECT_MAX_PATCHES = 20_000
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """exitance_lm_m2 (n,) [lm/m²]; iterations; relative residual [-]; solver name."""
+
+    exitance_lm_m2: np.ndarray
+    iterations: int
+    residual: float
+    solver: str
+
+
+def system_matrix(arrival: sp.csr_matrix, reflectance: np.ndarray) -> sp.csr_matrix:
+    """A = I − diag(ρ) K."""
+    n = arrival.shape[0]
+    return (sp.identity(n, format="csr") - sp.diags(reflectance) @ arrival).tocsr()
+
+
+def relative_residual(a: sp.csr_matrix, b: np.ndarray, x: np.ndarray) -> float:
+    nb = np.linalg.norm(b)
+    return float(np.linalg.norm(b - a @ x) / nb) if nb > 0 else 0.0
+
+
+def _stop(solver: str, it: int, res: float, tol: float, max_it: int) -> None:
+    if res > tol:
+        raise ConvergenceError(
+            f"{solver} did not reach relative residual {tol:g} in {max_it} iterations (reached {res:.3g})",
+            iterations=it,
+            residual=res,
+        )
+
+
+def jacobi(a: sp.csr_matrix, b: np.ndarray, tol: float, max_it: int) -> SolveResult:
+    d = a.diagonal()
+    off = (a - sp.diags(d)).tocsr()
+    x = b / d
+    res = relative_residual(a, b, x)
+    it = 0
+    while res > tol and it < max_it:
+        x = (b - off @ x) / d
+        it += 1
+        res = relative_residual(a, b, x)
+    _stop("jacobi", it, res, tol, max_it)
+    return SolveResult(x, it, res, "jacobi")
+
+
+def gauss_seidel(a: sp.csr_matrix, b: np.ndarray, tol: float, max_it: int) -> SolveResult:
+    lower = sp.tril(a, format="csr")
+    upper = sp.triu(a, k=1, format="csr")
+    x = sla.spsolve_triangular(lower, b, lower=True)
+    res = relative_residual(a, b, x)
+    it = 1
+    while res > tol and it < max_it:
+        x = sla.spsolve_triangular(lower, b - upper @ x, lower=True)
+        it += 1
+        res = relative_residual(a, b, x)
+    _stop("gauss_seidel", it, res, tol, max_it)
+    return SolveResult(x, it, res, "gauss_seidel")
+
+
+def southwell(a: sp.csr_matrix, b: np.ndarray, area_m2: np.ndarray, tol: float, max_it: int) -> SolveResult:
+    """Progressive refinement; ``max_it`` counts sweeps of n shots."""
+    n = len(b)
+    cols = a.tocsc()
+    d = a.diagonal()
+    x = np.zeros(n)
+    r = b.astype(float).copy()
+    nb = np.linalg.norm(b)
+    shots = 0
+    limit = max_it * max(n, 1)
+    res = np.linalg.norm(r) / nb if nb > 0 else 0.0
+    check = max(1, n // 4)
+    while res > tol and shots < limit:
+        j = int(np.argmax(np.abs(r) * area_m2))
+        delta = r[j] / d[j]
+        x[j] += delta
+        lo, hi = cols.indptr[j], cols.indptr[j + 1]
+        r[cols.indices[lo:hi]] -= cols.data[lo:hi] * delta
+        shots += 1
+        if shots % check == 0 or r[j] == 0:
+            res = float(np.linalg.norm(r) / nb)
+    res = relative_residual(a, b, x)
+    _stop("southwell", shots, res, tol, limit)
+    return SolveResult(x, shots, res, "southwell")
+
+
+def direct(a: sp.csr_matrix, b: np.ndarray) -> SolveResult:
+    if a.shape[0] > DIRECT_MAX_PATCHES:
+        from .errors import ResourceLimitError
+
+        raise ResourceLimitError(
+            f"the direct solver is for small scenes: {a.shape[0]} patches > {DIRECT_MAX_PATCHES}",
+            limit="direct_solver_patches",
+            requested=a.shape[0],
+            allowed=DIRECT_MAX_PATCHES,
+        )
+    x = sla.spsolve(a.tocsc(), b)
+    return SolveResult(x, 1, relative_residual(a, b, x), "direct")
+
+
+def solve_radiosity(
+    arrival: sp.csr_matrix,
+    reflectance: np.ndarray,
+    direct_lx: np.ndarray,
+    emission_lm_m2: np.ndarray | None = None,
+    *,
+    area_m2: np.ndarray,
+    solver: str = "jacobi",
+    tolerance: float = 1e-6,
+    max_iterations: int = 10_000,
+) -> SolveResult:
+    """Exitance B [lm/m²] from the arrival operator K, reflectance ρ and direct light E₀ [lx]."""
+    rho = np.asarray(reflectance, dtype=float)
+    b = rho * np.asarray(direct_lx, dtype=float)
+    if emission_lm_m2 is not None:
+        b = b + emission_lm_m2
+    a = system_matrix(arrival, rho)
+    if solver == "jacobi":
+        return jacobi(a, b, tolerance, max_iterations)
+    if solver == "gauss_seidel":
+        return gauss_seidel(a, b, tolerance, max_iterations)
+    if solver == "southwell":
+        return southwell(a, b, area_m2, tolerance, max_iterations)
+    if solver == "direct":
+        return direct(a, b)
+    raise ValueError(f"unknown solver {solver!r}")

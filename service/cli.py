@@ -1,0 +1,162 @@
+"""The ``heliodon`` command: simulate, validate, serve.
+
+Exit status: 0 success; 2 invalid input (one line on stderr naming the field); 1 when a
+valid scene cannot be computed (no convergence, a resource limit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+class InputError(Exception):
+    """Invalid user input: reported on one line, exit status 2."""
+
+
+def read_scene(path: str):
+    from engine.errors import SceneError
+    from engine.scene import load_scene
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text") from exc
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from exc
+    try:
+        return load_scene(data)
+    except SceneError as exc:
+        raise InputError(f"{path}: invalid scene: {exc}") from exc
+
+
+class ProgressBar:
+    """A tqdm bar on stderr that follows the pipeline's (stage, fraction) reports."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bar = None
+        self.stage = None
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        if stage != self.stage:
+            self.close()
+            self.stage = stage
+            self.bar = tqdm(total=100, desc=f"{stage:>14}", file=sys.stderr, leave=False, ncols=80)
+        self.bar.n = round(100 * fraction)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def default_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "heliodon" / "geometry"
+
+
+def cmd_simulate(args) -> int:
+    from engine.cache import GeometryCache
+    from engine.outputs import write_outputs
+    from engine.pipeline import simulate
+
+    scene = read_scene(args.scene)
+    cache = (
+        None
+        if args.no_cache
+        else GeometryCache(Path(args.cache_dir) if args.cache_dir else default_cache_dir())
+    )
+    bar = ProgressBar(enabled=not args.quiet and sys.stderr.isatty())
+    try:
+        solution = simulate(scene, cache=cache, progress=bar)
+    finally:
+        bar.close()
+    paths = write_outputs(solution, Path(args.out), pictures=not args.no_pictures)
+    if not args.quiet:
+        doc = solution.document
+        print(f"{scene.name}: {doc['counts']['patches']} patches, {doc['timings_s']['total']:.2f} s")
+        for s in doc["sensors"]:
+            sm = s["summary_lx"]
+            if sm["mean"] is not None:
+                print(
+                    f"  {s['name']}: mean {sm['mean']:.1f} lx, min {sm['min']:.1f} lx, "
+                    f"uniformity {sm['uniformity'] or 0:.2f}"
+                )
+        print(f"  energy balance error {doc['energy']['balance_error']:.2e}")
+        print(f"wrote {len(paths)} files to {args.out}")
+    return EXIT_OK
+
+
+def cmd_validate(args) -> int:
+    scene = read_scene(args.scene)
+    print(
+        f"{args.scene}: valid scene {scene.name!r}: {len(scene.surfaces)} surfaces, "
+        f"{len(scene.luminaires)} luminaires, {len(scene.sensors)} sensor sets"
+    )
+    return EXIT_OK
+
+
+def cmd_serve(args) -> int:
+    from service.server import serve
+
+    serve(host=args.host, port=args.port)
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="heliodon", description="Photometric radiosity for daylighting.")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="solve a scene and write results")
+    s.add_argument("scene", help="scene document (JSON)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--no-pictures", action="store_true", help="skip renders and maps")
+    s.add_argument("--cache-dir", help="geometry cache folder (default: ~/.cache/heliodon/geometry)")
+    s.add_argument("--no-cache", action="store_true", help="do not reuse or store geometry")
+    s.add_argument("-q", "--quiet", action="store_true")
+    s.set_defaults(func=cmd_simulate)
+    v = sub.add_parser("validate", help="check a scene document")
+    v.add_argument("scene")
+    v.set_defaults(func=cmd_validate)
+    sv = sub.add_parser("serve", help="run the HTTP service")
+    sv.add_argument("--host", default=None)
+    sv.add_argument("--port", type=int, default=None)
+    sv.set_defaults(func=cmd_serve)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from engine.errors import HeliodonError, PhotometryError, SceneError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"heliodon: error: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except (SceneError, PhotometryError) as exc:
+        print(f"heliodon: error: invalid input: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except HeliodonError as exc:
+        print(f"heliodon: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
