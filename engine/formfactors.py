@@ -23,7 +23,7 @@ from .contour import contour_form_factor
 from .errors import ResourceLimitError
 from .patches import PatchSet
 from .rays import RayTracer, ray_offset_m
-from .sampling import cosine_directions, rotated_samples, sobol_points, triangle_points
+from .sampling import Frames, ShiftedSobol, triangle_points
 
 # Dunavant's degree-2 rule: barycentric points and weights (Dunavant 1985, IJNME 21).
 TRI_RULE_2 = (
@@ -110,40 +110,128 @@ def parallelogram_patches(patches: PatchSet) -> tuple[np.ndarray, np.ndarray]:
     return two & shared & flat, np.stack([a, b, d], axis=1)
 
 
-def sample_patch_points(patches: PatchSet, patch_index: np.ndarray, u: np.ndarray) -> np.ndarray:
+class PatchSampler:
     """Uniform points on patches (which may hold several triangles).
 
-    Parallelogram patches (the common case) are sampled by the bilinear map, which keeps
-    the low-discrepancy points stratified over the patch; others pick a triangle in
+    Parallelogram patches (the common case) use the bilinear map, which keeps
+    low-discrepancy points stratified over the patch; others pick a triangle in
     proportion to its area, then a point by the square-root map.
-
-    patch_index : (k,) patches;  u : (k, r, 3) in [0, 1) (triangle choice, position)
-    returns (k, r, 3) points [m]
     """
-    ptr = patches.patch_triangle_ptr
-    tri_area = patches.triangle_area_m2[patches.patch_triangles]
-    owner = np.repeat(np.arange(patches.n_patches), np.diff(ptr))
-    cum = np.cumsum(tri_area)
-    start = np.concatenate([[0.0], cum])[ptr[:-1]]
-    frac = (cum - start[owner]) / patches.area_m2[owner]
-    keys = owner + np.minimum(frac, 1.0)
-    keys[ptr[1:] - 1] = np.arange(patches.n_patches) + 1.0  # exact upper end of each patch
-    entry = np.searchsorted(keys, patch_index[:, None] + u[..., 0], side="right")
-    entry = np.minimum(entry, ptr[patch_index + 1][:, None] - 1)
-    tri = patches.triangles[patches.patch_triangles[entry]]
-    v = patches.vertices_m
-    pts = triangle_points(u[..., 1:3], v[tri[..., 0]], v[tri[..., 1]], v[tri[..., 2]])
-    quad, corners = parallelogram_patches(patches)
-    q = quad[patch_index]
-    if q.any():
-        c = corners[patch_index[q]]
-        uq = u[q]
-        pts[q] = (
-            c[:, None, 0]
-            + uq[..., 1:2] * (c[:, None, 1] - c[:, None, 0])
-            + uq[..., 2:3] * (c[:, None, 2] - c[:, None, 0])
-        )
-    return pts
+
+    def __init__(self, patches: PatchSet):
+        self.patches = patches
+        self.quad, corners = parallelogram_patches(patches)
+        self.origin = corners[:, 0].astype(np.float32)
+        self.edge_u = (corners[:, 1] - corners[:, 0]).astype(np.float32)
+        self.edge_v = (corners[:, 2] - corners[:, 0]).astype(np.float32)
+        ptr = patches.patch_triangle_ptr
+        owner = np.repeat(np.arange(patches.n_patches), np.diff(ptr))
+        cum = np.cumsum(patches.triangle_area_m2[patches.patch_triangles])
+        start = np.concatenate([[0.0], cum])[ptr[:-1]]
+        keys = owner + np.minimum((cum - start[owner]) / patches.area_m2[owner], 1.0)
+        keys[ptr[1:] - 1] = np.arange(patches.n_patches) + 1.0  # exact upper end of each patch
+        self.keys = keys
+
+    def points(self, patch_index: np.ndarray, u0: np.ndarray, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
+        """patch_index (k,); u0, u1, u2 (k, r) in [0, 1) -> (k, r, 3) float32 points [m].
+
+        u0 picks the triangle (non-parallelogram patches only); u1, u2 place the point.
+        """
+        k, r = u1.shape
+        pts = np.empty((k, r, 3), dtype=np.float32)
+        for c in range(3):
+            pts[..., c] = (
+                self.origin[patch_index, c, None]
+                + u1 * self.edge_u[patch_index, c, None]
+                + u2 * self.edge_v[patch_index, c, None]
+            )
+        other = ~self.quad[patch_index]
+        if other.any():
+            ps = self.patches
+            idx = patch_index[other]
+            entry = np.searchsorted(self.keys, idx[:, None] + u0[other].astype(float), side="right")
+            entry = np.minimum(entry, ps.patch_triangle_ptr[idx + 1][:, None] - 1)
+            tri = ps.triangles[ps.patch_triangles[entry]]
+            v = ps.vertices_m
+            uv = np.stack([u1[other], u2[other]], axis=-1).astype(float)
+            pts[other] = triangle_points(uv, v[tri[..., 0]], v[tri[..., 1]], v[tri[..., 2]])
+        return pts
+
+
+def _count_pairs(
+    rows: np.ndarray, cols: np.ndarray, n_rows: int, n_cols: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct (row, col) pairs as flat keys row * n_cols + col, and how often each occurs."""
+    key = rows.astype(np.int64) * n_cols + cols
+    if len(key) == 0:
+        return key, key.copy()
+    if n_rows * n_cols <= 8 * len(key):
+        c = np.bincount(key, minlength=n_rows * n_cols)
+        uk = np.flatnonzero(c)
+        return uk, c[uk]
+    key.sort()
+    starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+    return key[starts], np.diff(np.append(starts, len(key)))
+
+
+def count_hits(
+    patches: PatchSet,
+    tracer: RayTracer,
+    n_emitters: int,
+    rays: int,
+    make_rays,
+    chunk: int | None = None,
+    progress=None,
+    stage: str = "rays",
+) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """Trace ``rays`` rays from each emitter and count what they hit first.
+
+    ``make_rays(index (k,)) -> (origins (k * rays, 3), directions (k * rays, 3))``, float32,
+    emitter-major. Chunks of emitters are generated, traced and counted on the tracer's
+    threads (numpy and Embree both release the GIL).
+
+    returns (counts / rays as (n_emitters, n_patches) CSR, escape fraction (n_emitters,),
+    back-face fraction (n_emitters,))
+    """
+    n = patches.n_patches
+    chunk = chunk or max(1, (1 << 16) // rays)
+    front_normal = patches.normal[patches.triangle_front_patch].astype(np.float32)
+    front = patches.triangle_front_patch
+    back_patch = patches.triangle_back_patch
+    escape = np.zeros(n_emitters)
+    back = np.zeros(n_emitters)
+    done = [0]
+
+    def work(a: int, b: int):
+        k = b - a
+        o, d = make_rays(np.arange(a, b))
+        tri = tracer.intersect_serial(o, d)
+        hit = tri >= 0
+        t = np.where(hit, tri, 0)
+        f = front_normal[t]
+        from_front = d[:, 0] * f[:, 0] + d[:, 1] * f[:, 1] + d[:, 2] * f[:, 2] < 0
+        seen = np.where(from_front, front[t], back_patch[t])
+        seen[~hit] = -1
+        seen[hit & (seen < 0)] = -2
+        per_row = seen.reshape(k, rays)
+        escape[a:b] = (per_row == -1).sum(axis=1) / rays
+        back[a:b] = (per_row == -2).sum(axis=1) / rays
+        ok = seen >= 0
+        rows = np.repeat(np.arange(k, dtype=np.int64), rays)[ok]
+        uk, cnt = _count_pairs(rows, seen[ok], k, n)
+        done[0] += k
+        if progress:
+            progress(stage, min(1.0, done[0] / n_emitters))
+        return uk // n + a, uk % n, cnt
+
+    parts = tracer.map_chunks(work, n_emitters, chunk)
+    if not parts:
+        return sp.csr_matrix((n_emitters, n)), escape, back
+    rows = np.concatenate([p[0] for p in parts])
+    cols = np.concatenate([p[1] for p in parts])
+    cnt = np.concatenate([p[2] for p in parts])
+    m = sp.csr_matrix((cnt / rays, (rows, cols)), shape=(n_emitters, n))
+    return m, escape, back
 
 
 def hemisphere_form_factors(
@@ -151,41 +239,23 @@ def hemisphere_form_factors(
     tracer: RayTracer,
     rays_per_patch: int,
     seed: int,
-    chunk_patches: int | None = None,
     progress=None,
 ) -> FormFactors:
     """Estimate F by cosine-weighted hemisphere rays from every patch (see module doc)."""
     n = patches.n_patches
     r = int(rays_per_patch)
-    base = sobol_points(r, 5, seed)
-    shifts = np.random.default_rng([seed, 1]).random((n, 5))
-    offset = ray_offset_m(patches.diagonal_m)
-    chunk = chunk_patches or max(1, (1 << 20) // r)
-    rows, cols, counts = [], [], []
-    escape = np.zeros(n)
-    back = np.zeros(n)
-    for a in range(0, n, chunk):
-        idx = np.arange(a, min(a + chunk, n))
-        u = rotated_samples(base, shifts[idx])
-        pts = sample_patch_points(patches, idx, u[..., :3])
-        nrm = patches.normal[idx]
-        dirs = cosine_directions(u[..., 3:5], nrm)
-        origins = pts + offset * nrm[:, None, :]
-        tri, _ = tracer.intersect(origins.reshape(-1, 3), dirs.reshape(-1, 3))
-        seen = classify_hits(patches, tri, dirs.reshape(-1, 3)).reshape(len(idx), r)
-        escape[idx] = (seen == -1).sum(axis=1) / r
-        back[idx] = (seen == -2).sum(axis=1) / r
-        row = np.broadcast_to(idx[:, None], seen.shape)
-        ok = seen >= 0
-        key = row[ok] * n + seen[ok]
-        uk, cnt = np.unique(key, return_counts=True)
-        rows.append(uk // n)
-        cols.append(uk % n)
-        counts.append(cnt)
-        if progress:
-            progress("form factors", min(1.0, (a + len(idx)) / n))
-    data = np.concatenate(counts) / r
-    f = sp.csr_matrix((data, (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    samples = ShiftedSobol(r, 5, n, seed, stream=1)
+    offset = np.float32(ray_offset_m(patches.diagonal_m))
+    frames = Frames(patches.normal)
+    sampler = PatchSampler(patches)
+
+    def make_rays(idx):
+        u = samples.dims(idx, (1, 2, 3, 4))
+        origins = sampler.points(idx, samples.dims(idx, (0,))[0], u[0], u[1])
+        origins += offset * frames.normal[idx, None, :]
+        return origins.reshape(-1, 3), frames.cosine_directions(idx, u[2], u[3]).reshape(-1, 3)
+
+    f, escape, back = count_hits(patches, tracer, n, r, make_rays, progress=progress, stage="form factors")
     return FormFactors(f, escape, back, n * r, "hemisphere")
 
 

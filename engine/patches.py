@@ -179,7 +179,8 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
             xy, tri = _triangulate(piece)
             # keep counter-clockwise (front = frame normal) winding
             a = xy[tri]
-            signed = np.cross(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
+            e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
+            signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
             tri = np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)
             tri = tri[np.abs(signed) > 0]
             if len(tri) == 0:

@@ -54,6 +54,24 @@ class RayTracer:
         with ThreadPoolExecutor(self.threads) as pool:
             return list(pool.map(lambda ab: fn(*ab), bounds))
 
+    def map_chunks(self, fn, n: int, chunk: int) -> list:
+        """``fn(start, stop)`` over [0, n) in chunks, on the tracer's threads; results in order."""
+        bounds = [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+        if self.threads == 1 or len(bounds) <= 1:
+            return [fn(a, b) for a, b in bounds]
+        with ThreadPoolExecutor(self.threads) as pool:
+            return list(pool.map(lambda ab: fn(*ab), bounds))
+
+    def intersect_serial(self, origins_m: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """Closest-hit triangle (m,) int64, -1 for a miss, traced on the calling thread."""
+        n = len(origins_m)
+        self.rays_cast += n
+        if n == 0 or self.n_triangles == 0:
+            return np.full(n, -1, dtype=np.int64)
+        o = np.ascontiguousarray(origins_m, dtype=np.float32)
+        d = np.ascontiguousarray(directions, dtype=np.float32)
+        return self._scene.run(o, d).astype(np.int64)
+
     def intersect(self, origins_m: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest hit of each ray.
 

@@ -22,7 +22,9 @@ def sobol_points(n: int, dim: int, seed: int) -> np.ndarray:
 
 def rotated_samples(base: np.ndarray, shifts: np.ndarray) -> np.ndarray:
     """Cranley–Patterson rotation: (n, dim) base and (k, dim) shifts -> (k, n, dim)."""
-    return np.mod(base[None, :, :] + shifts[:, None, :], 1.0)
+    u = base[None, :, :] + shifts[:, None, :]
+    u -= u >= 1
+    return u
 
 
 def cosine_directions(u: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -32,10 +34,10 @@ def cosine_directions(u: np.ndarray, normals: np.ndarray) -> np.ndarray:
     returns (k, n, 3) unit directions
     """
     r = np.sqrt(u[..., 0])
-    phi = 2 * np.pi * u[..., 1]
+    phi = (2 * np.pi) * u[..., 1]
     x, y = r * np.cos(phi), r * np.sin(phi)
     z = np.sqrt(np.clip(1 - u[..., 0], 0, 1))
-    t1, t2 = orthonormal_basis(normals)
+    t1, t2 = (t.astype(normals.dtype) for t in orthonormal_basis(normals))
     return x[..., None] * t1[:, None, :] + y[..., None] * t2[:, None, :] + z[..., None] * normals[:, None, :]
 
 
@@ -54,3 +56,48 @@ def uniform_sphere_directions(u: np.ndarray) -> np.ndarray:
     r = np.sqrt(np.clip(1 - z * z, 0, 1))
     phi = 2 * np.pi * u[..., 1]
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=-1)
+
+
+class ShiftedSobol:
+    """One scrambled Sobol' point set of ``n`` points in ``dim`` dimensions, with a seeded
+    Cranley–Patterson shift per emitter; dimensions are served one at a time, contiguous.
+    """
+
+    def __init__(self, n: int, dim: int, emitters: int, seed: int, stream: int):
+        self.base = np.ascontiguousarray(sobol_points(n, dim, seed).T, dtype=np.float32)  # (dim, n)
+        self.shift = np.random.default_rng([seed, stream]).random((dim, emitters)).astype(np.float32)
+
+    def dims(self, idx: np.ndarray, which: tuple[int, ...]) -> list[np.ndarray]:
+        """For emitters ``idx`` (k,): a list of (k, n) float32 arrays in [0, 1)."""
+        out = []
+        for j in which:
+            u = self.base[j][None, :] + self.shift[j][idx][:, None]
+            u -= u >= 1
+            out.append(u)
+        return out
+
+
+class Frames:
+    """Tangent frames (t1, t2, n) of unit normals (m, 3), float32, for sampling rays."""
+
+    def __init__(self, normals: np.ndarray):
+        n = np.asarray(normals, dtype=float)
+        t1, t2 = orthonormal_basis(n)
+        self.t1, self.t2 = t1.astype(np.float32), t2.astype(np.float32)
+        self.normal = n.astype(np.float32)
+
+    def cosine_directions(self, idx: np.ndarray, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
+        """Cosine-weighted directions (pdf cos θ / π) about the normals ``idx`` (k,).
+
+        u0, u1 : (k, r) in [0, 1)  ->  (k, r, 3) float32
+        """
+        r = np.sqrt(u0)
+        z = np.sqrt(np.maximum(1 - u0, 0))
+        phi = np.float32(2 * np.pi) * u1
+        x, y = r * np.cos(phi), r * np.sin(phi)
+        out = np.empty((*u0.shape, 3), dtype=np.float32)
+        for c in range(3):
+            out[..., c] = (
+                x * self.t1[idx, c, None] + y * self.t2[idx, c, None] + z * self.normal[idx, c, None]
+            )
+        return out

@@ -16,11 +16,11 @@ import numpy as np
 import scipy.sparse as sp
 import shapely
 
-from .formfactors import classify_hits
+from .formfactors import count_hits
 from .geometry import PlaneFrame, plane_frame, polygon_2d
 from .patches import PatchSet
 from .rays import RayTracer, ray_offset_m
-from .sampling import cosine_directions, rotated_samples, sobol_points
+from .sampling import Frames, ShiftedSobol
 from .scene import GridSensors, PointSensors, Scene
 
 
@@ -129,29 +129,15 @@ def gather_weights(
 ) -> Gather:
     """Trace the final-gather rays of every sensor point."""
     k = len(points_m)
-    n = patches.n_patches
-    base = sobol_points(rays, 2, seed)
-    shifts = np.random.default_rng([seed, 2]).random((k, 2))
+    samples = ShiftedSobol(rays, 2, k, seed, stream=2)
+    frames = Frames(normals)
     offset = ray_offset_m(patches.diagonal_m)
-    chunk = max(1, (1 << 20) // rays)
-    rows, cols, counts = [], [], []
-    escape = np.zeros(k)
-    for a in range(0, k, chunk):
-        idx = np.arange(a, min(a + chunk, k))
-        dirs = cosine_directions(rotated_samples(base, shifts[idx]), normals[idx])
-        origins = np.broadcast_to((points_m[idx] + offset * normals[idx])[:, None, :], dirs.shape)
-        tri, _ = tracer.intersect(origins.reshape(-1, 3), dirs.reshape(-1, 3))
-        seen = classify_hits(patches, tri, dirs.reshape(-1, 3)).reshape(len(idx), rays)
-        escape[idx] = (seen == -1).sum(axis=1) / rays
-        ok = seen >= 0
-        key = np.broadcast_to(idx[:, None], seen.shape)[ok] * n + seen[ok]
-        uk, cnt = np.unique(key, return_counts=True)
-        rows.append(uk // n)
-        cols.append(uk % n)
-        counts.append(cnt)
-    if k == 0:
-        return Gather(sp.csr_matrix((0, n)), escape, rays)
-    g = sp.csr_matrix(
-        (np.concatenate(counts) / rays, (np.concatenate(rows), np.concatenate(cols))), shape=(k, n)
-    )
+    start = (np.asarray(points_m) + offset * np.asarray(normals)).astype(np.float32)
+
+    def make_rays(idx):
+        dirs = frames.cosine_directions(idx, *samples.dims(idx, (0, 1)))
+        origins = np.broadcast_to(start[idx, None, :], dirs.shape)
+        return np.ascontiguousarray(origins).reshape(-1, 3), dirs.reshape(-1, 3)
+
+    g, escape, _ = count_hits(patches, tracer, k, rays, make_rays, stage="sensor rays")
     return Gather(g, escape, rays)
