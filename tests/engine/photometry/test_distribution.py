@@ -46,8 +46,12 @@ def test_zonal_flux_and_downward_fraction():
 def test_lambertian_values():
     dist = lambertian(1000.0)
     g = np.array([0.0, 30.0, 60.0, 89.0, 90.0, 120.0, 180.0])
-    assert_allclose(dist.intensity_cd(0.0, g), 1000 * np.clip(np.cos(np.radians(g)), 0, None),
-                    rtol=1e-5, atol=1e-9)
+    assert_allclose(
+        dist.intensity_cd(0.0, g),
+        1000 * np.clip(np.cos(np.radians(g)), 0, None),
+        rtol=1e-5,
+        atol=1e-9,
+    )
 
 
 def test_bilinear_has_no_overshoot():

@@ -30,8 +30,12 @@ def test_flux_of_analytic_files(name, expected_lm):
 
 @pytest.mark.parametrize(
     ("name", "version"),
-    [("isotropic_c_2002.ies", "2002"), ("lambertian_c_1986.ies", "1986"),
-     ("cos4_c_1995.ies", "1995"), ("asym_c_2019.ies", "2019")],
+    [
+        ("isotropic_c_2002.ies", "2002"),
+        ("lambertian_c_1986.ies", "1986"),
+        ("cos4_c_1995.ies", "1995"),
+        ("asym_c_2019.ies", "2019"),
+    ],
 )
 def test_versions(name, version):
     assert parse_ies(read_text(name)).version == version
