@@ -54,9 +54,9 @@ def internal_transmissivity(tau_normal, n: float = GLASS_REFRACTIVE_INDEX) -> np
     tau = np.asarray(tau_normal, dtype=float)
     r0 = normal_reflectance(n)
     a = (1.0 - r0) ** 2
-    safe = np.where(tau > 0, tau, 1.0)
-    t = (np.sqrt(a * a + 4.0 * r0 * r0 * safe * safe) - a) / (2.0 * r0 * r0 * safe)
-    return np.where(tau > 0, np.clip(t, 0.0, 1.0), 0.0)
+    # The root above, multiplied through by its conjugate: no cancellation for small τ_n.
+    t = 2.0 * tau / (a + np.sqrt(a * a + 4.0 * r0 * r0 * tau * tau))
+    return np.clip(t, 0.0, 1.0)
 
 
 def _fresnel_rs_rp(cos_i: np.ndarray, n: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
