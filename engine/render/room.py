@@ -73,6 +73,11 @@ def natural_rgb(pd: pv.PolyData, log_average: float) -> np.ndarray:
     return grey_rgb_u8(reinhard(pd.point_data["luminance_cd_m2"], log_average))
 
 
+def font_px(size_at_800: int, height_px: int) -> int:
+    """A font size that keeps its share of the picture height (given for 800 px)."""
+    return max(8, round(size_at_800 * height_px / 800))
+
+
 def use_font(prop) -> None:
     """Point a vtkTextProperty at ``FONT_FILE``."""
     prop.SetFontFamily(vtk.VTK_FONT_FILE)
@@ -149,8 +154,8 @@ def draw_false_colour(
             "position_y": 0.06,
             "width": 0.1,
             "height": 0.8,
-            "title_font_size": 14,
-            "label_font_size": 14,
+            "title_font_size": font_px(14, plotter.window_size[1]),
+            "label_font_size": font_px(13, plotter.window_size[1]),
             "fill": True,
             "background_color": "white",
         },
@@ -172,7 +177,8 @@ def draw_north_arrow(plotter: pv.Plotter, patches: PatchSet, north_deg: float) -
 
 def draw_caption(plotter: pv.Plotter, text: str) -> None:
     """Black text on a white box at the top left (readable over dark renders too)."""
-    actor = plotter.add_text(text, position="upper_left", font_size=10, color=TEXT_COLOUR)
+    size = font_px(10, plotter.window_size[1])
+    actor = plotter.add_text(text, position="upper_left", font_size=size, color=TEXT_COLOUR)
     prop = actor.GetTextProperty()
     use_font(prop)
     prop.SetBackgroundColor(1.0, 1.0, 1.0)
