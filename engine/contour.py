@@ -48,37 +48,55 @@ def clip_polygons(vertices_m: np.ndarray, signed_m: np.ndarray) -> tuple[np.ndar
     return out, np.minimum(count, k + 1)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (faster than np.cross for large stacks)."""
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
+def _unclipped(p: np.ndarray, n: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Lambert's sum for (N, k, 3) polygons wholly in front of receivers p (N, 3), n (N, 3)."""
+    r = poly - p[:, None, :]
+    rb = np.roll(r, -1, axis=1)
+    c = _cross(r, rb)
+    cn = np.sqrt(np.einsum("nki,nki->nk", c, c))
+    dot = np.einsum("nki,nki->nk", r, rb)
+    gamma = np.arctan2(cn, dot)
+    cdotn = np.einsum("nki,ni->nk", c, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        term = np.where(cn > 1e-300, gamma * cdotn / cn, 0.0)
+    return -term.sum(axis=1) / (2 * np.pi)
+
+
 def contour_form_factor(points_m: np.ndarray, normals: np.ndarray, polygons_m: np.ndarray) -> np.ndarray:
     """Exact, unoccluded form factor from differential receivers to polygons.
 
     points_m : (..., 3) receiver positions [m];  normals : (..., 3) unit receiver normals
     polygons_m : (..., k, 3) convex planar polygons [m], broadcast against the points.
     Only the polygon's front face (right-hand rule) counts: a receiver behind the
-    polygon's plane gets 0.
+    polygon's plane gets 0. Polygons crossing the receiver's tangent plane are clipped.
 
     returns (...,) form factor [-], in [0, 1]
     """
-    p = np.asarray(points_m, dtype=float)[..., None, :]
+    p = np.asarray(points_m, dtype=float)
     n = np.asarray(normals, dtype=float)
     poly = np.asarray(polygons_m, dtype=float)
-    shape = np.broadcast_shapes(p.shape, poly.shape)
-    poly = np.broadcast_to(poly, shape)
-    p = np.broadcast_to(p, shape)
-    n = np.broadcast_to(n, (*shape[:-2], 3))
-    # front face of the polygon must face the receiver
-    e1 = poly[..., 1, :] - poly[..., 0, :]
-    e2 = poly[..., 2, :] - poly[..., 0, :]
-    pn = np.cross(e1, e2)
-    facing = np.einsum("...i,...i->...", pn, p[..., 0, :] - poly[..., 0, :]) > 0
-    signed = np.einsum("...ki,...i->...k", poly - p, n)
-    clipped, count = clip_polygons(poly, signed)
-    r = clipped - p[..., :1, :].repeat(clipped.shape[-2], axis=-2)
-    rb = np.roll(r, -1, axis=-2)
-    c = np.cross(r, rb)
-    cn = np.linalg.norm(c, axis=-1)
-    dot = np.einsum("...i,...i->...", r, rb)
-    gamma = np.arctan2(cn, dot)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        term = np.where(cn > 1e-300, gamma * np.einsum("...ki,...i->...k", c, n) / cn, 0.0)
-    f = -term.sum(axis=-1) / (2 * np.pi)
-    return np.where(facing & (count >= 3), np.clip(f, 0.0, 1.0), 0.0)
+    k = poly.shape[-2]
+    shape = np.broadcast_shapes(p.shape[:-1], n.shape[:-1], poly.shape[:-2])
+    p = np.broadcast_to(p, (*shape, 3)).reshape(-1, 3)
+    n = np.broadcast_to(n, (*shape, 3)).reshape(-1, 3)
+    poly = np.broadcast_to(poly, (*shape, k, 3)).reshape(-1, k, 3)
+    out = np.zeros(len(p))
+    pn = _cross(poly[:, 1] - poly[:, 0], poly[:, 2] - poly[:, 0])
+    facing = np.einsum("ni,ni->n", pn, p - poly[:, 0]) > 0
+    signed = np.einsum("nki,ni->nk", poly - p[:, None, :], n)
+    front = facing & np.all(signed >= 0, axis=1)
+    cut = facing & ~front & np.any(signed > 0, axis=1)
+    if front.any():
+        out[front] = _unclipped(p[front], n[front], poly[front])
+    if cut.any():
+        clipped, count = clip_polygons(poly[cut], signed[cut])
+        f = _unclipped(p[cut], n[cut], clipped)
+        out[cut] = np.where(count >= 3, f, 0.0)
+    return np.clip(out, 0.0, 1.0).reshape(shape)

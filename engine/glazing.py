@@ -68,9 +68,7 @@ def _fresnel_rs_rp(cos_i: np.ndarray, n: float) -> tuple[np.ndarray, np.ndarray,
     return rs, rp, cos_t
 
 
-def fresnel_glass_transmittance(
-    tau_normal, cos_incidence, n: float = GLASS_REFRACTIVE_INDEX
-) -> np.ndarray:
+def fresnel_glass_transmittance(tau_normal, cos_incidence, n: float = GLASS_REFRACTIVE_INDEX) -> np.ndarray:
     """Total transmittance [-] of clear single glass (Radiance ``glass`` model).
 
     tau_normal: total transmittance at normal incidence [-], scalar or broadcastable

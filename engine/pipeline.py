@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cache import GeometryArtefact, GeometryCache, geometry_key
+from .daylight import DaylightDirect, daylight_scene, direct_daylight, opening_inflow_lm
 from .direct import direct_illuminance_lx, light_sources, source_loss_lm
 from .errors import CancelledError, ResourceLimitError
 from .formfactors import exact_form_factors, hemisphere_form_factors, patch_quadrature
@@ -21,6 +22,7 @@ from .patches import PatchSet, build_patches
 from .rays import RayTracer, ray_offset_m
 from .scene import ResolvedSettings, Scene
 from .sensors import GridLayout, gather_weights, sensor_layouts
+from .sky import SkyDistribution, prepare_sky
 from .solve import SolveResult, solve_radiosity
 
 Progress = Callable[[str, float], None]
@@ -47,6 +49,7 @@ class SensorResult:
     noise_lx: np.ndarray
     daylight_factor_pct: np.ndarray | None
     grid: GridLayout | None
+    sky_component_pct: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,14 @@ def simulate(
     sensor_nrm = np.concatenate([lay.normals for lay in art.layouts]) if art.layouts else np.zeros((0, 3))
     e0_sensors = direct_illuminance_lx(sources, sensor_pts, sensor_nrm, tracer, offset).sum(axis=0)
     times["direct_s"] = time.perf_counter() - t
+    day = None
+    if scene.sky is not None:
+        report("daylight", 0.0)
+        t = time.perf_counter()
+        day = daylight_step(scene, settings, patches, tau, (qp, qw, qo), sensor_pts, sensor_nrm)
+        e0 = e0 + day.patches_lx
+        e0_sensors = e0_sensors + day.sensors.total_lx
+        times["daylight_s"] = time.perf_counter() - t
 
     report("solve", 0.0)
     t = time.perf_counter()
@@ -205,19 +216,33 @@ def simulate(
     t = time.perf_counter()
     indirect, noise = art.gather.indirect_lx(b)
     e_sensor = e0_sensors + indirect
+    df = sc = None
+    if day is not None:
+        noise = np.hypot(noise, day.sensors.noise_lx)
+        e_h = day.sky.horizontal_illuminance_lx
+        df = 100.0 * e_sensor / e_h
+        sc = 100.0 * day.sensors.sky_lx / e_h
     results = []
     start = 0
     for lay in art.layouts:
-        k = len(lay.points_m)
-        sl = slice(start, start + k)
+        sl = slice(start, start + len(lay.points_m))
         results.append(
-            SensorResult(lay.name, lay.points_m, lay.normals, e_sensor[sl], noise[sl], None, lay.grid)
+            SensorResult(
+                lay.name,
+                lay.points_m,
+                lay.normals,
+                e_sensor[sl],
+                noise[sl],
+                None if df is None else df[sl],
+                lay.grid,
+                None if sc is None else sc[sl],
+            )
         )
-        start += k
+        start = sl.stop
     times["sensors_s"] = time.perf_counter() - t
 
     report("energy", 0.0)
-    energy = energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, settings.seed)
+    energy = energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, settings.seed, day)
     times["total_s"] = time.perf_counter() - t_start
     report("done", 1.0)
     counts = {
@@ -228,8 +253,51 @@ def simulate(
         "sensor_rays": len(sensor_pts) * art.gather.rays_per_sensor,
         "geometry_reused": reused,
     }
-    doc = result_document(scene, settings, patches, results, energy, sol, h, b, counts, times)
+    doc = result_document(scene, settings, patches, results, energy, sol, h, b, counts, times, day)
     return Solution(scene, settings, patches, b, h, e0, tuple(results), energy, sol, doc)
+
+
+OPEN_SKY_RAYS_PER_PATCH = 256
+
+
+@dataclass(frozen=True)
+class Daylight:
+    """Daylight of one run: the prepared sky, direct daylight on patches and sensors.
+
+    patches_lx (n,): direct daylight on each patch (quadrature mean) [lx];
+    patches_not_via_lx (n,): the part that did not come through an opening [lx];
+    sensors: DaylightDirect at the sensor points; entering_lm: flux through each opening
+    """
+
+    sky: SkyDistribution
+    patches_lx: np.ndarray
+    patches_not_via_lx: np.ndarray
+    sensors: DaylightDirect
+    entering_lm: dict
+
+
+def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_nrm) -> Daylight:
+    """Direct daylight on patches and sensors, and the flux entering each opening."""
+    sky = prepare_sky(scene.sky, scene.north_deg)
+    ds = daylight_scene(scene, patches, tau, settings.patch_size_m)
+    qp, qw, qo = quadrature
+    on_patches = direct_daylight(
+        ds,
+        sky,
+        qp,
+        patches.normal[qo],
+        OPEN_SKY_RAYS_PER_PATCH,
+        settings.seed,
+        open_points_m=patches.centroid_m,
+        open_normals=patches.normal,
+        open_index=qo,
+    )
+    n = patches.n_patches
+    total = np.bincount(qo, weights=qw * on_patches.total_lx, minlength=n)
+    not_via = np.bincount(qo, weights=qw * on_patches.not_via_openings_lx, minlength=n)
+    on_sensors = direct_daylight(ds, sky, sensor_pts, sensor_nrm, settings.sensor_rays, settings.seed + 1)
+    entering = opening_inflow_lm(ds, sky, settings.seed + 2)
+    return Daylight(sky, total, not_via, on_sensors, entering)
 
 
 def _photometric_sources():
@@ -241,10 +309,18 @@ def _photometric_sources():
     return photometric_sources
 
 
-def energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, seed) -> Energy:
-    """Where the luminaires' flux went [lm] (see ``Energy``)."""
+def energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, seed, day=None) -> Energy:
+    """Where the light went [lm] (see ``Energy``).
+
+    Light in: luminaire flux, daylight entering through openings (measured at the
+    openings) and daylight falling on surfaces by other paths (open sky, sun not through
+    an opening). Light out: absorbed by surfaces and black back faces, or escaped
+    (directly from luminaires, reflected out of the scene, transmitted out by glazing).
+    """
     a = patches.area_m2
     emitted = float(sum(s.flux_lm for s in sources))
+    if day is not None:
+        emitted += sum(day.entering_lm.values()) + float((a * day.patches_not_via_lx).sum())
     losses = [source_loss_lm(s, patches, tracer, SOURCE_LOSS_RAYS, seed + k) for k, s in enumerate(sources)]
     direct_escaped = sum(x[0] for x in losses)
     direct_back = sum(x[1] for x in losses)

@@ -49,7 +49,71 @@ def surface_entries(patches: PatchSet, h: np.ndarray, b: np.ndarray) -> list[dic
     return out
 
 
-def result_document(scene, settings, patches, sensors, energy, sol: SolveResult, h, b, counts, times) -> dict:
+def daylight_entry(scene, day) -> dict:
+    """Sky, sun and the flux entering through each opening."""
+    sky = day.sky
+    doc = {
+        "sky_type": scene.sky.type,
+        "horizontal_illuminance_lx": sky.horizontal_illuminance_lx,
+        "ground_reflectance": sky.ground_reflectance,
+        "ground_luminance_cd_m2": sky.ground_luminance_cd_m2,
+        "sun": None,
+        "entering_lm": day.entering_lm,
+    }
+    if sky.kind == "cie_general":
+        doc["cie_sky_type"] = sky.sky_type
+    if sky.sun is not None:
+        pos = sky.sun.position
+        doc["sun"] = {
+            "altitude_deg": pos.altitude_deg,
+            "azimuth_deg": pos.azimuth_deg,
+            "direction": [float(x) for x in sky.sun.direction],
+            "direct_normal_illuminance_lx": sky.sun.direct_normal_illuminance_lx,
+            "direct": bool(sky.sun.has_direct),
+        }
+    if sky.perez is not None:
+        p = sky.perez
+        doc["perez"] = {
+            "clearness_epsilon": p.epsilon,
+            "brightness_delta": p.delta,
+            "clearness_bin": p.clearness_bin,
+            "diffuse_horizontal_illuminance_lx": p.diffuse_horizontal_illuminance_lx,
+            "direct_normal_illuminance_lx": p.direct_normal_illuminance_lx,
+        }
+    return doc
+
+
+def luminaire_entries(scene) -> list[dict]:
+    """Per luminaire: flux [lm], input power [W] and efficacy [lm/W] where known."""
+    out = []
+    for lum in scene.luminaires:
+        if lum.type == "photometric":
+            from .luminaires import luminaire_report
+
+            out.append(luminaire_report(scene, lum))
+        else:
+            out.append(
+                {
+                    "name": lum.name,
+                    "type": lum.type,
+                    "flux_lm": float(lum.total_flux_lm),
+                    "input_power_w": None,
+                    "efficacy_lm_w": None,
+                }
+            )
+    return out
+
+
+def installed_totals(entries: list[dict]) -> dict:
+    flux = sum(e["flux_lm"] for e in entries)
+    powers = [e.get("input_power_w") for e in entries]
+    power = sum(powers) if powers and all(p is not None for p in powers) else None
+    return {"flux_lm": flux, "input_power_w": power, "efficacy_lm_w": flux / power if power else None}
+
+
+def result_document(
+    scene, settings, patches, sensors, energy, sol: SolveResult, h, b, counts, times, day=None
+) -> dict:
     sensor_docs = []
     for s in sensors:
         d = {
@@ -63,8 +127,11 @@ def result_document(scene, settings, patches, sensors, energy, sol: SolveResult,
         if s.daylight_factor_pct is not None:
             d["daylight_factor_pct"] = s.daylight_factor_pct.tolist()
             d["summary_daylight_factor_pct"] = summary(s.daylight_factor_pct)
+        if s.sky_component_pct is not None:
+            d["sky_component_pct"] = s.sky_component_pct.tolist()
         sensor_docs.append(d)
-    return {
+    lums = luminaire_entries(scene)
+    doc = {
         "heliodon_result_version": 1,
         "scene": scene.name,
         "settings": settings.model_dump(),
@@ -81,4 +148,8 @@ def result_document(scene, settings, patches, sensors, energy, sol: SolveResult,
         "solver": {"name": sol.solver, "iterations": sol.iterations, "relative_residual": sol.residual},
         "counts": counts,
         "timings_s": {k.removesuffix("_s"): v for k, v in times.items()},
+        "luminaires": lums,
+        "installed": installed_totals(lums),
+        "daylight": daylight_entry(scene, day) if day is not None else None,
     }
+    return doc

@@ -139,3 +139,42 @@ def office(
         ],
         "settings": settings,
     }
+
+
+def sidelit_office(
+    width_m: float = 6.0,
+    depth_m: float = 8.0,
+    height_m: float = 3.0,
+    window=(0.5, 0.9, 5.5, 2.4),
+    transmittance: float = 0.7,
+    sky: dict | None = None,
+    quality: str = "standard",
+    patch_size_m: float | None = None,
+    desks: int = 2,
+) -> dict:
+    """An office daylit by one window in its south wall (y = 0), under a CIE overcast sky.
+
+    ``window`` is (x0, z0, x1, z1) on the south wall [m]; the glazing has constant τ.
+    """
+    doc = office(
+        width_m, depth_m, height_m, panels=(0, 0), desks=desks, quality=quality, patch_size_m=patch_size_m
+    )
+    x0, z0, x1, z1 = window
+    south = next(s for s in doc["surfaces"] if s["name"] == "south wall")
+    south["apertures"] = [
+        {
+            "name": "window",
+            "material": "glass",
+            "vertices": _quad((x0, 0, z0), (x0, 0, z1), (x1, 0, z1), (x1, 0, z0)),
+        }
+    ]
+    doc["name"] = "sidelit office"
+    doc["materials"]["glass"] = {"reflectance": 0.08, "transmittance": transmittance}
+    doc["luminaires"] = []
+    doc["sky"] = sky or {
+        "type": "cie_overcast",
+        "horizontal_illuminance_lx": 10000.0,
+        "ground_reflectance": 0.2,
+    }
+    doc["sensors"][0]["name"] = "df grid"
+    return doc

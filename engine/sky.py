@@ -84,9 +84,7 @@ def cie_indicatrix(chi_rad, c: float, d: float, e: float) -> np.ndarray:
     return 1.0 + c * (np.exp(d * chi) - np.exp(d * np.pi / 2)) + e * np.cos(chi) ** 2
 
 
-def cie_general_relative_luminance(
-    directions: np.ndarray, sun_dir: np.ndarray, sky_type: int
-) -> np.ndarray:
+def cie_general_relative_luminance(directions: np.ndarray, sun_dir: np.ndarray, sky_type: int) -> np.ndarray:
     """L / L_z of a CIE standard general sky (1..15) [-], (m,) for (m, 3) unit directions;
     0 at and below the horizon. sun_dir: (3,) unit vector toward the sun."""
     a, b, c, d, e = CIE_GENERAL_SKY_PARAMETERS[int(sky_type)]
@@ -229,27 +227,19 @@ def extraterrestrial_irradiance_w_m2(day_of_year: int | None) -> float:
     return float(SOLAR_CONSTANT_W_M2 * e0)
 
 
-def perez_clearness(
-    diffuse_horizontal_w_m2: float, direct_normal_w_m2: float, zenith_rad: float
-) -> float:
+def perez_clearness(diffuse_horizontal_w_m2: float, direct_normal_w_m2: float, zenith_rad: float) -> float:
     """Sky clearness ε = ((D + I)/D + 1.041 Z³) / (1 + 1.041 Z³) [-] (Perez et al. 1990).
 
     Works equally on illuminances when used as an approximation; D must be > 0.
     """
     k = 1.041 * zenith_rad**3
-    return ((diffuse_horizontal_w_m2 + direct_normal_w_m2) / diffuse_horizontal_w_m2 + k) / (
-        1.0 + k
-    )
+    return ((diffuse_horizontal_w_m2 + direct_normal_w_m2) / diffuse_horizontal_w_m2 + k) / (1.0 + k)
 
 
-def perez_brightness(
-    diffuse_horizontal_w_m2: float, zenith_rad: float, day_of_year: int | None
-) -> float:
+def perez_brightness(diffuse_horizontal_w_m2: float, zenith_rad: float, day_of_year: int | None) -> float:
     """Sky brightness Δ = D · m / I₀ [-] (air mass m, extraterrestrial irradiance I₀)."""
     return float(
-        diffuse_horizontal_w_m2
-        * relative_airmass(zenith_rad)
-        / extraterrestrial_irradiance_w_m2(day_of_year)
+        diffuse_horizontal_w_m2 * relative_airmass(zenith_rad) / extraterrestrial_irradiance_w_m2(day_of_year)
     )
 
 
@@ -363,13 +353,8 @@ def perez_state(
     """
     z = float(np.radians(min(max(position.zenith_deg, 0.0), 90.0)))
     doy = position.day_of_year if position.day_of_year is not None else day_of_year
-    have_irr = (
-        diffuse_horizontal_irradiance_w_m2 is not None
-        and direct_normal_irradiance_w_m2 is not None
-    )
-    have_ill = (
-        diffuse_horizontal_illuminance_lx is not None and direct_normal_illuminance_lx is not None
-    )
+    have_irr = diffuse_horizontal_irradiance_w_m2 is not None and direct_normal_irradiance_w_m2 is not None
+    have_ill = diffuse_horizontal_illuminance_lx is not None and direct_normal_illuminance_lx is not None
     if not (have_irr or have_ill):
         raise ValueError("give diffuse horizontal and direct normal as irradiance or illuminance")
     if have_irr:
@@ -380,8 +365,15 @@ def perez_state(
     if dh <= 0.0:
         coeffs = perez_coefficients(1.0, 0.0, z)
         return PerezState(
-            1.0, 0.0, 1, coeffs, float(np.degrees(z)), 0.0, dn if have_irr else 0.0,
-            0.0, float(direct_normal_illuminance_lx or 0.0),
+            1.0,
+            0.0,
+            1,
+            coeffs,
+            float(np.degrees(z)),
+            0.0,
+            dn if have_irr else 0.0,
+            0.0,
+            float(direct_normal_illuminance_lx or 0.0),
         )
     if have_irr:
         eps, delta = perez_clearness(dh, dn, z), perez_brightness(dh, z, doy)
@@ -667,9 +659,7 @@ def prepare_sky(sky, north_deg: float = 0.0, sun_dir: np.ndarray | None = None) 
         rel_h = horizontal_illuminance_lx(
             lambda d: cie_general_relative_luminance(d, sun.direction, t), sun.direction
         )
-        return SkyDistribution(
-            "cie_general", e_h / rel_h, e_h, rho, sun, t, CIE_GENERAL_SKY_PARAMETERS[t]
-        )
+        return SkyDistribution("cie_general", e_h / rel_h, e_h, rho, sun, t, CIE_GENERAL_SKY_PARAMETERS[t])
     if sky.type == "perez":
         state = perez_state_for_sky(sky, sun.position)
         e_h = state.diffuse_horizontal_illuminance_lx

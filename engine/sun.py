@@ -117,9 +117,7 @@ def sun_position_for_sky(sky) -> SunPosition | None:
         return sun_position_from_angles(sky.sun_altitude_deg, sky.sun_azimuth_deg, doy)
     if sky.location is not None:
         loc = sky.location
-        return solar_position(
-            loc.latitude_deg, loc.longitude_deg, sky.datetime, elevation_m=loc.elevation_m
-        )
+        return solar_position(loc.latitude_deg, loc.longitude_deg, sky.datetime, elevation_m=loc.elevation_m)
     return None
 
 

@@ -34,9 +34,7 @@ def parse_float(token: str, *, line: int, field: str, decimal_comma: bool = Fals
     if decimal_comma and "," in s and "." not in s and s.count(",") == 1:
         s = s.replace(",", ".")
     if not _NUMBER.fullmatch(s):
-        raise PhotometryError(
-            f"expected a number, got {token.strip()[:40]!r}", line=line, field=field
-        )
+        raise PhotometryError(f"expected a number, got {token.strip()[:40]!r}", line=line, field=field)
     value = float(s)
     if not math.isfinite(value):
         raise PhotometryError(f"number out of range: {s[:40]!r}", line=line, field=field)
@@ -50,9 +48,7 @@ def as_int(value: float, *, line: int, field: str) -> int:
     return round(value)
 
 
-def check_count(
-    n: int, *, line: int, field: str, minimum: int = 1, maximum: int = MAX_ANGLES
-) -> int:
+def check_count(n: int, *, line: int, field: str, minimum: int = 1, maximum: int = MAX_ANGLES) -> int:
     """A declared count within [minimum, maximum]."""
     if n < minimum or n > maximum:
         raise PhotometryError(
@@ -110,9 +106,7 @@ class Tokens:
         return out
 
 
-def check_ascending(
-    values: np.ndarray, lo: float, hi: float, *, lines: np.ndarray, field: str
-) -> None:
+def check_ascending(values: np.ndarray, lo: float, hi: float, *, lines: np.ndarray, field: str) -> None:
     """Angles (n,) strictly ascending within [lo, hi] [deg]; ``lines`` (n,) their lines."""
     outside = (values < lo - 1e-9) | (values > hi + 1e-9)
     if np.any(outside):

@@ -279,9 +279,7 @@ def expand_c_symmetry(
     }[symmetry]
     targets = np.unique(np.round(np.mod(np.concatenate([images(q) for q in c_given]), 360.0), 9))
     targets = (
-        np.concatenate([targets, [360.0]])
-        if targets[0] < 1e-9
-        else np.concatenate([[0.0], targets, [360.0]])
+        np.concatenate([targets, [360.0]]) if targets[0] < 1e-9 else np.concatenate([[0.0], targets, [360.0]])
     )
     source = _fold(targets, symmetry)
     table = np.empty((targets.size, rows.shape[1]))
@@ -398,9 +396,7 @@ def isotropic(intensity_cd: float) -> IntensityDistribution:
     return _rotational(g, np.full(2, float(intensity_cd)), "isotropic")
 
 
-def cosine_power(
-    peak_cd: float, exponent: float, *, gamma_step_deg: float = 0.25
-) -> IntensityDistribution:
+def cosine_power(peak_cd: float, exponent: float, *, gamma_step_deg: float = 0.25) -> IntensityDistribution:
     """I(γ) = I₀ cosⁿ γ for γ ≤ 90°, dark above: Φ = 2π I₀ / (n + 1) [lm].
 
     Tabulated every ``gamma_step_deg`` (which must divide 90); the bilinear interpolant's

@@ -103,9 +103,7 @@ class _Lines:
 
     def text(self, field: str) -> str:
         if self.pos >= len(self.lines):
-            raise PhotometryError(
-                f"file ends before {field}", line=len(self.lines) + 1, field=field
-            )
+            raise PhotometryError(f"file ends before {field}", line=len(self.lines) + 1, field=field)
         self.pos += 1
         return self.lines[self.pos - 1].strip()
 
@@ -157,9 +155,7 @@ def parse_ldt(text: str) -> LdtFile:
     mc = check_count(r.int("number of C planes Mc"), line=r.pos + 0, field="number of C planes Mc")
     mc_line = r.pos
     dc = r.float("C plane distance Dc")
-    ng = check_count(
-        r.int("number of gamma angles Ng"), line=r.pos, field="number of gamma angles Ng"
-    )
+    ng = check_count(r.int("number of gamma angles Ng"), line=r.pos, field="number of gamma angles Ng")
     dg = r.float("gamma distance Dg")
     stored = {0: mc, 1: 1, 2: mc // 2 + 1, 3: mc // 2 + 1, 4: mc // 4 + 1}[isym]
     if (isym in (2, 3) and mc % 2) or (isym == 4 and mc % 4):
@@ -189,9 +185,7 @@ def parse_ldt(text: str) -> LdtFile:
     lor = r.float("light output ratio")
     conv = r.float("conversion factor")
     if conv <= 0:
-        raise PhotometryError(
-            "conversion factor must be > 0", line=r.pos, field="conversion factor"
-        )
+        raise PhotometryError("conversion factor must be > 0", line=r.pos, field="conversion factor")
     tilt = r.float("tilt of luminaire during measurement")
     n_sets = r.int("number of lamp sets")
     check_count(n_sets, line=r.pos, field="number of lamp sets", maximum=20)
@@ -210,9 +204,7 @@ def parse_ldt(text: str) -> LdtFile:
     for k in range(n_sets):
         watts.append(r.float(f"wattage, set {k + 1}"))
         if watts[-1] < 0:
-            raise PhotometryError(
-                "wattage must be ≥ 0 [W]", line=r.pos, field=f"wattage, set {k + 1}"
-            )
+            raise PhotometryError("wattage must be ≥ 0 [W]", line=r.pos, field=f"wattage, set {k + 1}")
     lamps = tuple(
         LampSet(abs(c), t, f, ct, cr, w)
         for c, t, f, ct, cr, w in zip(counts, kinds, fluxes, cct, cri, watts, strict=True)
@@ -302,9 +294,7 @@ def ldt_distribution(f: LdtFile) -> IntensityDistribution:
     elif width == 0:
         opening = LuminousOpening(length_m=length, width_m=length, height_m=height, shape="round")
     else:
-        opening = LuminousOpening(
-            length_m=length, width_m=width, height_m=height, shape="rectangular"
-        )
+        opening = LuminousOpening(length_m=length, width_m=width, height_m=height, shape="rectangular")
     return IntensityDistribution(
         c_angles_deg=c,
         gamma_angles_deg=f.gamma_deg,

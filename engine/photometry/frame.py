@@ -58,9 +58,7 @@ def local_angles_deg(directions, aim, spin_deg: float = 0.0) -> tuple[np.ndarray
     return c, g
 
 
-def intensity_toward_cd(
-    dist: IntensityDistribution, directions, aim, spin_deg: float = 0.0
-) -> np.ndarray:
+def intensity_toward_cd(dist: IntensityDistribution, directions, aim, spin_deg: float = 0.0) -> np.ndarray:
     """Intensity [cd] (m,) of a placed luminaire towards world unit directions (m, 3).
 
     ``directions`` point from the luminaire to the receiver; ``aim`` (3,) is the nadir

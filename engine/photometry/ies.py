@@ -158,13 +158,9 @@ def parse_ies(text: str) -> IesFile:
     line = tokens.line()
     multiplier = tokens.float("candela multiplier")
     if multiplier <= 0:
-        raise PhotometryError(
-            "candela multiplier must be > 0", line=line, field="candela multiplier"
-        )
+        raise PhotometryError("candela multiplier must be > 0", line=line, field="candela multiplier")
     line = tokens.line()
-    nv = check_count(
-        tokens.int("number of vertical angles"), line=line, field="number of vertical angles"
-    )
+    nv = check_count(tokens.int("number of vertical angles"), line=line, field="number of vertical angles")
     line = tokens.line()
     nh = check_count(
         tokens.int("number of horizontal angles"), line=line, field="number of horizontal angles"
@@ -288,8 +284,7 @@ def _c_symmetry(h: np.ndarray, line: int) -> str:
     if first == 0 and last > 180:
         return "none"
     raise PhotometryError(
-        f"horizontal angles {first:g}..{last:g} match no LM-63 symmetry "
-        "(0, 0..90, 0..180, 90..270, 0..360)",
+        f"horizontal angles {first:g}..{last:g} match no LM-63 symmetry (0, 0..90, 0..180, 90..270, 0..360)",
         line=line,
         field="horizontal angles",
     )
@@ -308,9 +303,7 @@ def ies_distribution(f: IesFile) -> IntensityDistribution:
         if h[0] == 0 and h.size > 1:  # laterally symmetric: mirror to −H
             h = np.concatenate([-h[:0:-1], h])
             rows = np.vstack([rows[:0:-1], rows])
-        c, g, full = resample_type_ab(
-            "B" if f.photometric_type == 2 else "A", h, f.vertical_deg, rows
-        )
+        c, g, full = resample_type_ab("B" if f.photometric_type == 2 else "A", h, f.vertical_deg, rows)
     to_m = FOOT_M if f.units == 1 else 1.0
     lamp = (
         f.n_lamps * f.lumens_per_lamp * f.ballast_factor * f.ballast_lamp_factor
@@ -318,9 +311,7 @@ def ies_distribution(f: IesFile) -> IntensityDistribution:
         else None
     )
     label = " ".join(
-        v
-        for v in (f.keywords.get("MANUFAC"), f.keywords.get("LUMCAT"), f.keywords.get("LUMINAIRE"))
-        if v
+        v for v in (f.keywords.get("MANUFAC"), f.keywords.get("LUMCAT"), f.keywords.get("LUMINAIRE")) if v
     )
     return IntensityDistribution(
         c_angles_deg=c,
@@ -341,9 +332,7 @@ def _opening(width_m: float, length_m: float, height_m: float) -> LuminousOpenin
         return LuminousOpening(length_m=d_l, width_m=d_w, height_m=abs(height_m), shape="round")
     if width_m == 0 and length_m == 0:
         return LuminousOpening(height_m=abs(height_m))
-    return LuminousOpening(
-        length_m=length_m, width_m=width_m, height_m=abs(height_m), shape="rectangular"
-    )
+    return LuminousOpening(length_m=length_m, width_m=width_m, height_m=abs(height_m), shape="rectangular")
 
 
 # ----------------------------------------------------------------------- writer
@@ -371,8 +360,7 @@ def write_ies(dist: IntensityDistribution, *, keywords: dict[str, str] | None = 
     lumens = dist.lamp_flux_lm if dist.lamp_flux_lm else -1.0
     nv, nh = dist.gamma_angles_deg.size, dist.c_angles_deg.size
     out.append(
-        f"1 {lumens:.7g} 1 {nv} {nh} 1 2 {sign * o.width_m:.6g} {sign * o.length_m:.6g} "
-        f"{o.height_m:.6g}"
+        f"1 {lumens:.7g} 1 {nv} {nh} 1 2 {sign * o.width_m:.6g} {sign * o.length_m:.6g} {o.height_m:.6g}"
     )
     out.append(f"1 1 {dist.input_power_w or 0:.6g}")
     out += _numbers(dist.gamma_angles_deg)

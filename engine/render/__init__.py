@@ -41,9 +41,7 @@ def slug(name: str) -> str:
     return s or "unnamed"
 
 
-def render_solution(
-    solution, out_dir: Path, *, size_px: tuple[int, int] = (1200, 800)
-) -> list[Path]:
+def render_solution(solution, out_dir: Path, *, size_px: tuple[int, int] = (1200, 800)) -> list[Path]:
     """Write every picture and export of ``solution`` into ``out_dir``; return the paths.
 
     size_px : (width, height) of the automatic views [px]; scene views carry their own.

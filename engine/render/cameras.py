@@ -119,9 +119,7 @@ def interior_camera(scene: Scene, patches: PatchSet, width_px: int, height_px: i
         position = start + inward * 0.92 * depth
     else:
         if scene.luminaires:
-            pos = [
-                getattr(lum, "position", getattr(lum, "center", None)) for lum in scene.luminaires
-            ]
+            pos = [getattr(lum, "position", getattr(lum, "center", None)) for lum in scene.luminaires]
             target = np.mean(np.asarray(pos, dtype=float), axis=0)
         else:
             target = centre.copy()
@@ -188,9 +186,7 @@ def plan_camera(patches: PatchSet, width_px: int, height_px: int) -> Camera:
     )
 
 
-def cameras_for(
-    scene: Scene, patches: PatchSet, size_px: tuple[int, int] = (1200, 800)
-) -> list[Camera]:
+def cameras_for(scene: Scene, patches: PatchSet, size_px: tuple[int, int] = (1200, 800)) -> list[Camera]:
     """The scene's views, then (with ``render.auto_views``) interior, axonometric and plan."""
     cams = [camera_from_view(v) for v in scene.views]
     if scene.render.auto_views:

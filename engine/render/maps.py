@@ -59,9 +59,7 @@ def grid_stats(values: np.ndarray) -> GridStats:
     v = v[np.isfinite(v)]
     mean = float(v.mean())
     lo = float(v.min())
-    return GridStats(
-        mean=mean, min=lo, max=float(v.max()), uniformity=lo / mean if mean > 0 else 0.0
-    )
+    return GridStats(mean=mean, min=lo, max=float(v.max()), uniformity=lo / mean if mean > 0 else 0.0)
 
 
 def is_horizontal(normal: np.ndarray, tol: float = 1e-6) -> bool:
@@ -159,9 +157,7 @@ def draw_north_arrow(fig: Figure, north_deg: float) -> None:
     ax.axis("off")
     t = np.radians(north_deg)
     d = np.array([-np.sin(t), np.cos(t)])
-    ax.annotate(
-        "", xy=0.6 * d, xytext=-0.6 * d, arrowprops={"arrowstyle": "-|>", "lw": 2, "color": "k"}
-    )
+    ax.annotate("", xy=0.6 * d, xytext=-0.6 * d, arrowprops={"arrowstyle": "-|>", "lw": 2, "color": "k"})
     ax.text(*(0.95 * d), "N", ha="center", va="center", fontsize=11, fontweight="bold")
 
 
@@ -206,9 +202,7 @@ def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
     mesh = ax.pcolormesh(xe, ye, z, cmap=scene.render.colormap, norm=norm, shading="flat")
     outlines = [outline_to_plot_xy(grid, o) for o in grid.outline_2d_m]
     if outlines:
-        clip = PathPatch(
-            _outline_path(outlines), transform=ax.transData, facecolor="none", edgecolor="none"
-        )
+        clip = PathPatch(_outline_path(outlines), transform=ax.transData, facecolor="none", edgecolor="none")
         ax.add_patch(clip)
         mesh.set_clip_path(clip)
     levels = contour_levels(lo, hi, scale)
@@ -226,9 +220,7 @@ def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
             ls="-" if k == 0 else "--",
         )
     for seg in vertical_windows(scene, grid):
-        ax.plot(
-            seg[:, 0], seg[:, 1], color=WINDOW_COLOUR, lw=5, solid_capstyle="butt", label="window"
-        )
+        ax.plot(seg[:, 0], seg[:, 1], color=WINDOW_COLOUR, lw=5, solid_capstyle="butt", label="window")
     if ax.get_legend_handles_labels()[0]:
         handles, labels = ax.get_legend_handles_labels()
         ax.legend(handles[:1], labels[:1], loc="upper right", fontsize=8, framealpha=0.9)

@@ -88,9 +88,7 @@ def _weld(patches, faces, face_patch, face_element, side) -> FacetMesh:
     )
 
 
-def vertex_values(
-    mesh: FacetMesh, patch_area_m2: np.ndarray, patch_values: np.ndarray
-) -> np.ndarray:
+def vertex_values(mesh: FacetMesh, patch_area_m2: np.ndarray, patch_values: np.ndarray) -> np.ndarray:
     """Area-weighted mean of the values of the distinct patches around each welded vertex.
 
     patch_area_m2 : (n,) float [m²]
@@ -106,9 +104,7 @@ def vertex_values(
     return num / np.where(den > 0, den, 1.0)
 
 
-def polydata(
-    mesh: FacetMesh, patch_area_m2: np.ndarray, arrays: dict[str, np.ndarray]
-) -> pv.PolyData:
+def polydata(mesh: FacetMesh, patch_area_m2: np.ndarray, arrays: dict[str, np.ndarray]) -> pv.PolyData:
     """A pyvista PolyData with each array per cell (the patch value) and per point (Gouraud).
 
     arrays : name -> (n,) per-patch values; both ``point_data[name]`` and ``cell_data[name]``

@@ -202,14 +202,10 @@ def opaque_luminance_cd_m2(patches: PatchSet, luminance_cd_m2: np.ndarray) -> np
     return np.asarray(luminance_cd_m2)[opaque] if opaque.any() else np.asarray(luminance_cd_m2)
 
 
-def luminance_clim_cd_m2(
-    scene: Scene, patches: PatchSet, luminance_cd_m2: np.ndarray
-) -> tuple[float, float]:
+def luminance_clim_cd_m2(scene: Scene, patches: PatchSet, luminance_cd_m2: np.ndarray) -> tuple[float, float]:
     """False-colour range [cd/m²]: ``render.luminance_range_cd_m2`` or the opaque patches'."""
     r = scene.render
-    return colour_range(
-        opaque_luminance_cd_m2(patches, luminance_cd_m2), r.scale, r.luminance_range_cd_m2
-    )
+    return colour_range(opaque_luminance_cd_m2(patches, luminance_cd_m2), r.scale, r.luminance_range_cd_m2)
 
 
 def render_room(

@@ -46,11 +46,7 @@ def reinhard(
     white_rel : L_white as a multiple of the key-scaled log-average (upper cap)
     returns : (k,) float in [0, 1]
     """
-    ls = (
-        key
-        * np.clip(np.asarray(luminance_cd_m2, dtype=float), 0.0, None)
-        / max(log_average, 1e-300)
-    )
+    ls = key * np.clip(np.asarray(luminance_cd_m2, dtype=float), 0.0, None) / max(log_average, 1e-300)
     white = min(float(ls.max(initial=0.0)), white_rel)
     white = max(white, 1e-12)
     return np.clip(ls * (1.0 + ls / white**2) / (1.0 + ls), 0.0, 1.0)

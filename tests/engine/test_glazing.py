@@ -62,9 +62,7 @@ def test_lossless_pane_closed_form():
 
 
 def test_sign_of_cosine_is_ignored_and_zero_tau():
-    assert_allclose(
-        transmittance(0.7, -COS, "fresnel_glass"), transmittance(0.7, COS, "fresnel_glass")
-    )
+    assert_allclose(transmittance(0.7, -COS, "fresnel_glass"), transmittance(0.7, COS, "fresnel_glass"))
     assert_allclose(transmittance(0.0, COS, "fresnel_glass"), 0.0, atol=0)
 
 

@@ -152,9 +152,7 @@ def _hand_relative(sky_type, alt_deg, az_deg):
     """L/L_z from the ISO 15469 formulas, evaluated on angles (spherical law of cosines)."""
     a, b, c, d, e = ISO_15469[sky_type]
     z, zs = np.radians(90 - alt_deg), np.radians(90 - SUN_ALT)
-    chi = np.arccos(
-        np.cos(z) * np.cos(zs) + np.sin(z) * np.sin(zs) * np.cos(np.radians(az_deg - SUN_AZ))
-    )
+    chi = np.arccos(np.cos(z) * np.cos(zs) + np.sin(z) * np.sin(zs) * np.cos(np.radians(az_deg - SUN_AZ)))
     phi = lambda zz: 1 + a * np.exp(b / np.cos(zz))  # noqa: E731
     f = lambda x: 1 + c * (np.exp(d * x) - np.exp(d * np.pi / 2)) + e * np.cos(x) ** 2  # noqa: E731
     return f(chi) * phi(z) / (f(zs) * phi(0.0))
@@ -173,9 +171,7 @@ def test_cie_general_sky(sky_type):
     )
     dist = prepare_sky(sky, north_deg=north)
     lz = dist.scale_cd_m2
-    points = [
-        (90.0, 0.0), (SUN_ALT, SUN_AZ), (10.0, SUN_AZ + 90), (60.0, SUN_AZ + 180), (5.0, 20.0)
-    ]
+    points = [(90.0, 0.0), (SUN_ALT, SUN_AZ), (10.0, SUN_AZ + 90), (60.0, SUN_AZ + 180), (5.0, 20.0)]
     alts, azs = np.array(points).T
     dirs = sun_direction(alts, azs, north)
     rel = dist.luminance_cd_m2(dirs) / lz
@@ -197,8 +193,11 @@ def _rotated_grid(north):
 
 def test_cie_type_5_is_uniform():
     sky = CIEGeneralSky(
-        type="cie_general", sky_type=5, horizontal_illuminance_lx=8000.0,
-        sun_altitude_deg=50.0, sun_azimuth_deg=90.0,
+        type="cie_general",
+        sky_type=5,
+        horizontal_illuminance_lx=8000.0,
+        sun_altitude_deg=50.0,
+        sun_azimuth_deg=90.0,
     )
     assert_allclose(sky_luminance_cd_m2(sky, DIRS[::97]), 8000.0 / np.pi, rtol=1e-8)
 
@@ -212,8 +211,12 @@ def test_resolve_sun_and_ground():
     assert resolve_sun(overcast) is None
     assert_allclose(ground_luminance_cd_m2(overcast, None), 0.2 * 10000.0 / np.pi, rtol=1e-12)
     sunny = CIEGeneralSky(
-        type="cie_general", sky_type=12, horizontal_illuminance_lx=15000.0,
-        ground_reflectance=0.3, sun_altitude_deg=30.0, sun_azimuth_deg=180.0,
+        type="cie_general",
+        sky_type=12,
+        horizontal_illuminance_lx=15000.0,
+        ground_reflectance=0.3,
+        sun_altitude_deg=30.0,
+        sun_azimuth_deg=180.0,
         direct_normal_illuminance_lx=60000.0,
     )
     sun = resolve_sun(sunny, north_deg=0.0)
@@ -301,9 +304,7 @@ def test_perez_normalised_to_diffuse_horizontal(dni, dhi):
 def test_perez_illuminance_input_round_trip():
     # Irradiance -> illuminance by the efficacy model, then back by the fixed-point iteration.
     pos = SunPosition(altitude_deg=40.0, azimuth_deg=160.0, zenith_deg=50.0, day_of_year=172)
-    fwd = perez_state(
-        pos, diffuse_horizontal_irradiance_w_m2=120.0, direct_normal_irradiance_w_m2=600.0
-    )
+    fwd = perez_state(pos, diffuse_horizontal_irradiance_w_m2=120.0, direct_normal_irradiance_w_m2=600.0)
     back = perez_state(
         pos,
         diffuse_horizontal_illuminance_lx=fwd.diffuse_horizontal_illuminance_lx,
@@ -313,9 +314,7 @@ def test_perez_illuminance_input_round_trip():
     assert_allclose(back.direct_normal_irradiance_w_m2, 600.0, rtol=1e-6)
     assert_allclose(back.epsilon, fwd.epsilon, rtol=1e-6)
     assert_allclose(back.delta, fwd.delta, rtol=1e-6)
-    sky = _perez_sky(
-        diffuse_horizontal_illuminance_lx=15000.0, direct_normal_illuminance_lx=40000.0
-    )
+    sky = _perez_sky(diffuse_horizontal_illuminance_lx=15000.0, direct_normal_illuminance_lx=40000.0)
     dist = prepare_sky(sky)
     assert_allclose(grid_illuminance_lx(dist.luminance_cd_m2(DIRS)), 15000.0, rtol=5e-3)
 
@@ -328,9 +327,7 @@ def test_perez_overcast_brighter_at_zenith_and_dark_sky():
     assert dist.perez.clearness_bin == 1
     zen, hor = dist.luminance_cd_m2(np.array([[0, 0, 1.0], [0, 1, np.tan(np.radians(5))]]))
     assert zen > 1.5 * hor
-    dark = prepare_sky(
-        _perez_sky(direct_normal_irradiance_w_m2=0.0, diffuse_horizontal_irradiance_w_m2=0.0)
-    )
+    dark = prepare_sky(_perez_sky(direct_normal_irradiance_w_m2=0.0, diffuse_horizontal_irradiance_w_m2=0.0))
     assert_allclose(dark.luminance_cd_m2(DIRS[::50]), 0.0, atol=0)
 
 

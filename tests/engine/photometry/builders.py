@@ -43,8 +43,7 @@ def ies_text(
     lines = [header] if header else []
     lines += ["[TEST] builder", tilt]
     lines.append(
-        f"1 {lumens:g} {multiplier:g} {len(v)} {len(h)} {ptype} {units} "
-        + " ".join(f"{d:g}" for d in dims)
+        f"1 {lumens:g} {multiplier:g} {len(v)} {len(h)} {ptype} {units} " + " ".join(f"{d:g}" for d in dims)
     )
     lines.append(f"{ballast:g} {second:g} {watts:g}")
     lines.append(" ".join(f"{x:g}" for x in v))

@@ -148,16 +148,12 @@ def synthetic_solution(patch_size_m: float = 0.5, scene: Scene | None = None) ->
     scene = scene or box_scene()
     patches = build_patches(scene, patch_size_m)
     irradiance = analytic_irradiance_lx(patches.centroid_m)
-    rho = np.array(
-        [scene.materials[patches.elements[e].material].reflectance for e in patches.element]
-    )
+    rho = np.array([scene.materials[patches.elements[e].material].reflectance for e in patches.element])
     exitance = rho * irradiance
     is_window = np.array([patches.elements[e].kind == "aperture" for e in patches.element])
     # the window shows the sky: a smooth vertical gradient, brighter at the top
     z = patches.centroid_m[:, 2]
-    exitance = np.where(
-        is_window, np.pi * WINDOW_LUMINANCE_CD_M2 * (0.6 + 0.4 * (z - 0.9) / 1.5), exitance
-    )
+    exitance = np.where(is_window, np.pi * WINDOW_LUMINANCE_CD_M2 * (0.6 + 0.4 * (z - 0.9) / 1.5), exitance)
     return Solution(
         scene=scene,
         patches=patches,

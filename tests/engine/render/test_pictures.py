@@ -159,11 +159,7 @@ def test_render_solution_writes_every_kind(solution, tmp_path):
     paths = render_solution(solution, tmp_path, size_px=(160, 120))
     names = sorted(p.name for p in paths)
     assert names == sorted(
-        [
-            f"view-{v}-{s}.png"
-            for v in ("interior", "axonometric", "plan")
-            for s in ("natural", "false-color")
-        ]
+        [f"view-{v}-{s}.png" for v in ("interior", "axonometric", "plan") for s in ("natural", "false-color")]
         + ["map-workplane.png", "room.vtp", "room.glb"]
     )
     assert all(p.stat().st_size > 0 for p in paths)
