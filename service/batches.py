@@ -1,0 +1,64 @@
+"""Expand a job request into named scenes: ``[{"name": str, "scene": dict}, ...]``."""
+
+from __future__ import annotations
+
+from pydantic import ValidationError
+
+from engine.errors import SceneError
+from engine.scene import Scene
+
+from .schemas import JobCreate, Variant
+
+SINGLE_ITEM = "scene"
+
+
+def _first_error(exc: ValidationError) -> tuple[tuple, str]:
+    err = exc.errors()[0]
+    return tuple(err.get("loc", ())), str(err.get("msg", "invalid"))
+
+
+def apply_variant(base: dict, variant: Variant) -> dict:
+    """The base scene document with the variant's overrides applied (a new dict)."""
+    doc = dict(base)
+    if variant.materials is not None:
+        doc["materials"] = {
+            **base["materials"],
+            **{k: m.model_dump(mode="json") for k, m in variant.materials.items()},
+        }
+    if variant.luminaires is not None:
+        doc["luminaires"] = [lum.model_dump(mode="json") for lum in variant.luminaires]
+    if "sky" in variant.model_fields_set:
+        doc["sky"] = None if variant.sky is None else variant.sky.model_dump(mode="json")
+    return doc
+
+
+def _unique(names: list[str], where: str) -> None:
+    seen: set[str] = set()
+    for k, name in enumerate(names):
+        if name in seen:
+            raise SceneError((where, k, "name"), f"duplicate name {name!r}")
+        seen.add(name)
+
+
+def expand_job(req: JobCreate) -> tuple[str, list[dict]]:
+    """(kind, items) of a job request; raises SceneError naming the variant's field."""
+    if req.scene is not None:
+        return "scene", [{"name": SINGLE_ITEM, "scene": req.scene.model_dump(mode="json")}]
+    if req.scenes is not None:
+        _unique([s.name for s in req.scenes], "scenes")
+        return "batch", [
+            {"name": s.name, "scene": s.scene.model_dump(mode="json")} for s in req.scenes
+        ]
+    assert req.base is not None and req.variants is not None
+    _unique([v.name for v in req.variants], "variants")
+    base = req.base.model_dump(mode="json")
+    items = []
+    for k, variant in enumerate(req.variants):
+        doc = apply_variant(base, variant)
+        try:
+            Scene.model_validate(doc)
+        except ValidationError as exc:
+            loc, msg = _first_error(exc)
+            raise SceneError(("variants", k, *loc), msg) from None
+        items.append({"name": variant.name, "scene": doc})
+    return "batch", items
