@@ -46,9 +46,7 @@ def expand_job(req: JobCreate) -> tuple[str, list[dict]]:
         return "scene", [{"name": SINGLE_ITEM, "scene": req.scene.model_dump(mode="json")}]
     if req.scenes is not None:
         _unique([s.name for s in req.scenes], "scenes")
-        return "batch", [
-            {"name": s.name, "scene": s.scene.model_dump(mode="json")} for s in req.scenes
-        ]
+        return "batch", [{"name": s.name, "scene": s.scene.model_dump(mode="json")} for s in req.scenes]
     assert req.base is not None and req.variants is not None
     _unique([v.name for v in req.variants], "variants")
     base = req.base.model_dump(mode="json")

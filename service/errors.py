@@ -33,9 +33,7 @@ class ProblemException(Exception):
 
 
 def problem_response(doc: dict, headers: dict[str, str] | None = None) -> JSONResponse:
-    return JSONResponse(
-        doc, status_code=doc["status"], media_type=PROBLEM_MEDIA_TYPE, headers=headers
-    )
+    return JSONResponse(doc, status_code=doc["status"], media_type=PROBLEM_MEDIA_TYPE, headers=headers)
 
 
 async def _on_validation(request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -205,8 +205,10 @@ class JobRunner:
         artifacts_dir: Path,
         time_limit_s: float,
         metrics: ServiceMetrics,
+        limits: dict | None = None,
     ):
         self.store = store
+        self.limits = limits
         self.artifacts_dir = artifacts_dir
         self.time_limit_s = time_limit_s
         self.metrics = metrics
@@ -290,9 +292,7 @@ class JobRunner:
             now = time.monotonic()
             if now - last_write[0] >= 0.2 or fraction >= 1.0:
                 last_write[0] = now
-                self.store.set_progress(
-                    job.id, stage=stage, progress=fraction, items_done=items_done
-                )
+                self.store.set_progress(job.id, stage=stage, progress=fraction, items_done=items_done)
 
         def should_cancel() -> bool:
             if flag.is_set() or self._stop.is_set():
@@ -304,7 +304,12 @@ class JobRunner:
                 return current is None or current.cancel_requested
             return False
 
-        task = {"items": job.items, "artifact_dir": str(job_dir), "batch": job.kind == "batch"}
+        task = {
+            "items": job.items,
+            "artifact_dir": str(job_dir),
+            "batch": job.kind == "batch",
+            "limits": self.limits,
+        }
         started = time.monotonic()
         try:
             outcome = worker.run(

@@ -73,9 +73,7 @@ def problem_for_engine_error(exc: HeliodonError, base_path: tuple[str | int, ...
     if isinstance(exc, SceneError):
         path = (*base_path, *exc.path)
         detail = exc.message
-        extra["errors"] = [
-            {"pointer": pointer(path), "path": format_path(path), "detail": exc.message}
-        ]
+        extra["errors"] = [{"pointer": pointer(path), "path": format_path(path), "detail": exc.message}]
     elif isinstance(exc, PhotometryError):
         extra |= {"line": exc.line, "field": exc.field}
     elif isinstance(exc, ConvergenceError):

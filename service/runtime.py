@@ -40,6 +40,7 @@ class Runtime:
             artifacts_dir=settings.artifacts_dir,
             time_limit_s=settings.job_time_limit_s,
             metrics=metrics,
+            limits={"max_patches": settings.max_patches, "max_rays": settings.max_rays},
         )
         runner.start()
         return cls(settings, store, metrics, sync_pool, runner, recovered)

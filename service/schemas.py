@@ -13,8 +13,7 @@ ItemName = Annotated[
     str,
     Field(
         pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
-        description="Item name: letters, digits, '_', '.', '-'; it names the item's "
-        "artifact directory.",
+        description="Item name: letters, digits, '_', '.', '-'; it names the item's artifact directory.",
     ),
 ]
 JobState = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -75,9 +74,7 @@ class JobCreate(_Schema):
 class FieldProblem(BaseModel):
     """Where a request is wrong."""
 
-    pointer: str = Field(
-        description="RFC 6901 JSON pointer into the request body, e.g. #/surfaces/0."
-    )
+    pointer: str = Field(description="RFC 6901 JSON pointer into the request body, e.g. #/surfaces/0.")
     path: str = Field(description="The same location as a dotted path, e.g. surfaces[0].vertices.")
     detail: str
     in_: str | None = Field(default=None, alias="in", description="body, query, path or header.")
@@ -148,9 +145,7 @@ class JobResult(BaseModel):
 
 
 class Artifact(BaseModel):
-    name: str = Field(
-        description="Path relative to the job, e.g. result.json or north/result.json."
-    )
+    name: str = Field(description="Path relative to the job, e.g. result.json or north/result.json.")
     media_type: str = Field(description="IANA media type.")
     size_bytes: int = Field(ge=0, description="File size [bytes].")
     href: str

@@ -103,9 +103,7 @@ class JobStore:
     def list_jobs(self, owner: str, *, limit: int, offset: int) -> tuple[list[JobRecord], int]:
         """The owner's jobs, newest first, and the owner's total count."""
         with self._session() as s:
-            total = s.scalar(
-                select(func.count()).select_from(JobRecord).where(JobRecord.owner == owner)
-            )
+            total = s.scalar(select(func.count()).select_from(JobRecord).where(JobRecord.owner == owner))
             rows = s.scalars(
                 select(JobRecord)
                 .where(JobRecord.owner == owner)
@@ -156,9 +154,7 @@ class JobStore:
                 .values(stage=stage[:64], progress=progress, items_done=items_done)
             )
 
-    def finish(
-        self, job_id: str, state: str, *, error: dict | None = None, note: str | None = None
-    ) -> None:
+    def finish(self, job_id: str, state: str, *, error: dict | None = None, note: str | None = None) -> None:
         """Move a running job to a terminal state."""
         assert state in TERMINAL_STATES
         values = {"state": state, "finished_at": utcnow(), "error": error, "note": note}
@@ -193,16 +189,12 @@ class JobStore:
         with self._session() as s, s.begin():
             s.execute(
                 update(JobRecord)
-                .where(
-                    JobRecord.id == job_id, JobRecord.owner == owner, JobRecord.state == "queued"
-                )
+                .where(JobRecord.id == job_id, JobRecord.owner == owner, JobRecord.state == "queued")
                 .values(state="cancelled", finished_at=now, note="cancelled before it started")
             )
             s.execute(
                 update(JobRecord)
-                .where(
-                    JobRecord.id == job_id, JobRecord.owner == owner, JobRecord.state == "running"
-                )
+                .where(JobRecord.id == job_id, JobRecord.owner == owner, JobRecord.state == "running")
                 .values(cancel_requested=True)
             )
         return self.get(job_id, owner)

@@ -41,6 +41,15 @@ def make_cache() -> Any:
     return GeometryCache()
 
 
+def make_limits(limits: dict | None) -> dict:
+    """``{"limits": engine.pipeline.ResourceLimits(...)}`` keyword arguments, or none."""
+    if not limits:
+        return {}
+    from engine.pipeline import ResourceLimits
+
+    return {"limits": ResourceLimits(**limits)}
+
+
 def run_task(
     task: dict, simulate: Callable, send: Callable[[tuple], None], cancel: Callable[[], bool]
 ) -> None:
@@ -56,6 +65,7 @@ def run_task(
     batch = task.get("batch", n > 1)
     artifact_dir = Path(task["artifact_dir"]) if task.get("artifact_dir") else None
     cache = make_cache()
+    limits = make_limits(task.get("limits"))
     for k, item in enumerate(items):
         name = item["name"]
 
@@ -67,7 +77,7 @@ def run_task(
             scene = item["scene"]
             if not isinstance(scene, Scene):
                 scene = Scene.model_validate(scene)
-            solution = simulate(scene, cache=cache, progress=progress, cancel=cancel)
+            solution = simulate(scene, cache=cache, progress=progress, cancel=cancel, **limits)
             if artifact_dir is not None:
                 write_artifacts(solution, artifact_dir / name if batch else artifact_dir)
         except HeliodonError as exc:

@@ -73,20 +73,12 @@ class ServiceSettings(BaseSettings):
         "Refused unless bound to a loopback address.",
     )
     job_workers: int = Field(default=2, ge=1, le=256, description="Concurrent batch-job workers.")
-    sync_workers: int = Field(
-        default=1, ge=1, le=256, description="Workers for POST /v1/simulations."
-    )
-    job_time_limit_s: float = Field(
-        default=3600.0, gt=0, description="Per-job wall time limit [s]."
-    )
+    sync_workers: int = Field(default=1, ge=1, le=256, description="Workers for POST /v1/simulations.")
+    job_time_limit_s: float = Field(default=3600.0, gt=0, description="Per-job wall time limit [s].")
     sync_time_limit_s: float = Field(default=60.0, gt=0, description="Synchronous time limit [s].")
     max_request_bytes: int = Field(default=20_000_000, ge=1024, description="Largest body [bytes].")
-    max_patches: int = Field(
-        default=200_000, ge=1, description="Largest estimated patch count per scene."
-    )
-    max_rays: int = Field(
-        default=2_000_000_000, ge=1, description="Largest estimated ray count per scene."
-    )
+    max_patches: int = Field(default=200_000, ge=1, description="Largest estimated patch count per scene.")
+    max_rays: int = Field(default=2_000_000_000, ge=1, description="Largest estimated ray count per scene.")
     max_sync_patches: int = Field(
         default=5_000, ge=1, description="Largest estimated patch count for POST /v1/simulations."
     )

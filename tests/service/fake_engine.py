@@ -42,7 +42,7 @@ def fake_illuminance_lx(scene) -> float:
     return 1000.0 * float(np.mean([m.reflectance for m in scene.materials.values()]))
 
 
-def simulate(scene, *, cache=None, progress=None, cancel=None):
+def simulate(scene, *, cache=None, progress=None, cancel=None, limits=None):
     name = scene.name
     if name.startswith("sleep:"):
         end = time.monotonic() + float(name.split(":", 1)[1])
@@ -65,15 +65,9 @@ def simulate(scene, *, cache=None, progress=None, cancel=None):
     for s in scene.sensors:
         pts = np.asarray(s.points if s.type == "points" else [[0.0, 0.0, s.height_m]], dtype=float)
         k = len(pts)
-        df = (
-            None
-            if scene.sky is None
-            else np.full(k, 100 * e_lx / scene.sky.horizontal_illuminance_lx)
-        )
+        df = None if scene.sky is None else np.full(k, 100 * e_lx / scene.sky.horizontal_illuminance_lx)
         sensors.append(
-            FakeSensor(
-                s.name, pts, np.tile([0.0, 0.0, 1.0], (k, 1)), np.full(k, e_lx), np.zeros(k), df
-            )
+            FakeSensor(s.name, pts, np.tile([0.0, 0.0, 1.0], (k, 1)), np.full(k, e_lx), np.zeros(k), df)
         )
     document = {
         "scene": name,

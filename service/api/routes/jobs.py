@@ -58,9 +58,7 @@ def to_public(job: JobRecord) -> JobPublic:
 
 
 def not_found(job_id: str) -> ProblemException:
-    return ProblemException(
-        problem(404, "not-found", "Job not found", f"no job {job_id!r} for this key")
-    )
+    return ProblemException(problem(404, "not-found", "Job not found", f"no job {job_id!r} for this key"))
 
 
 def owned_job(store, job_id: str, owner: str) -> JobRecord:
@@ -79,9 +77,7 @@ def owned_job(store, job_id: str, owner: str) -> JobRecord:
     responses={
         202: {
             "description": "Accepted and stored; poll the Location",
-            "headers": {
-                "Location": {"description": "URL of the job", "schema": {"type": "string"}}
-            },
+            "headers": {"Location": {"description": "URL of the job", "schema": {"type": "string"}}},
         },
         **problem_responses(401, 413, 422),
     },
@@ -122,9 +118,7 @@ def list_jobs(
 ) -> JobList:
     jobs, total = store.list_jobs(owner, limit=limit, offset=offset)
     nxt = f"/v1/jobs?limit={limit}&offset={offset + limit}" if offset + limit < total else None
-    return JobList(
-        jobs=[to_public(j) for j in jobs], total=total, limit=limit, offset=offset, next=nxt
-    )
+    return JobList(jobs=[to_public(j) for j in jobs], total=total, limit=limit, offset=offset, next=nxt)
 
 
 @router.get(
@@ -154,11 +148,7 @@ def get_job_result(job_id: str, runtime: RuntimeDep, owner: CurrentOwner) -> Job
     job_dir = runtime.settings.artifacts_dir / job.id
     items = []
     for item in job.items:
-        path = (
-            job_dir / "result.json"
-            if job.kind == "scene"
-            else job_dir / item["name"] / "result.json"
-        )
+        path = job_dir / "result.json" if job.kind == "scene" else job_dir / item["name"] / "result.json"
         items.append(ItemResult(name=item["name"], result=json.loads(path.read_text("utf-8"))))
     return JobResult(job_id=job.id, items=items)
 
@@ -172,9 +162,7 @@ def get_job_result(job_id: str, runtime: RuntimeDep, owner: CurrentOwner) -> Job
 )
 def list_job_artifacts(job_id: str, runtime: RuntimeDep, owner: CurrentOwner) -> ArtifactList:
     job = owned_job(runtime.store, job_id, owner)
-    files = (
-        list_artifacts(runtime.settings.artifacts_dir / job.id) if job.state == "succeeded" else []
-    )
+    files = list_artifacts(runtime.settings.artifacts_dir / job.id) if job.state == "succeeded" else []
     url = job_url(job.id)
     return ArtifactList(
         job_id=job.id,
@@ -206,19 +194,11 @@ def list_job_artifacts(job_id: str, runtime: RuntimeDep, owner: CurrentOwner) ->
         **problem_responses(401, 404, 422),
     },
 )
-def get_job_artifact(
-    job_id: str, name: str, runtime: RuntimeDep, owner: CurrentOwner
-) -> FileResponse:
+def get_job_artifact(job_id: str, name: str, runtime: RuntimeDep, owner: CurrentOwner) -> FileResponse:
     job = owned_job(runtime.store, job_id, owner)
-    path = (
-        artifact_path(runtime.settings.artifacts_dir / job.id, name)
-        if job.state == "succeeded"
-        else None
-    )
+    path = artifact_path(runtime.settings.artifacts_dir / job.id, name) if job.state == "succeeded" else None
     if path is None:
-        raise ProblemException(
-            problem(404, "not-found", "Artifact not found", f"no artifact {name!r}")
-        )
+        raise ProblemException(problem(404, "not-found", "Artifact not found", f"no artifact {name!r}"))
     return FileResponse(path, media_type=media_type(path))
 
 
@@ -233,9 +213,7 @@ def cancel_job(job_id: str, runtime: RuntimeDep, owner: CurrentOwner) -> JobPubl
     job = owned_job(runtime.store, job_id, owner)
     if job.state in TERMINAL_STATES - {"cancelled"}:
         raise ProblemException(
-            problem(
-                409, "finished", "Job already finished", f"the job is {job.state}", state=job.state
-            )
+            problem(409, "finished", "Job already finished", f"the job is {job.state}", state=job.state)
         )
     job = runtime.store.request_cancel(job_id, owner)
     if job is not None and job.state == "running":

@@ -41,12 +41,16 @@ def create_simulation(
     """Validate, run in a worker process, answer the result. Scenes over the synchronous
     size limit (estimated patches) are refused with 413: submit them as a job."""
     s = runtime.settings
-    check_work(scene, max_patches=min(s.max_sync_patches, s.max_patches), max_rays=s.max_rays)
-    task = {"items": [{"name": "scene", "scene": scene}], "return_documents": True, "batch": False}
+    limits = {"max_patches": min(s.max_sync_patches, s.max_patches), "max_rays": s.max_rays}
+    check_work(scene, **limits)
+    task = {
+        "items": [{"name": "scene", "scene": scene}],
+        "return_documents": True,
+        "batch": False,
+        "limits": limits,
+    }
     started = time.perf_counter()
-    outcome = runtime.sync_pool.run(
-        task, time_limit_s=s.sync_time_limit_s, wait_s=s.sync_time_limit_s
-    )
+    outcome = runtime.sync_pool.run(task, time_limit_s=s.sync_time_limit_s, wait_s=s.sync_time_limit_s)
     if outcome is None:
         raise ProblemException(
             problem(503, "busy", "All simulation workers are busy", "try again, or submit a job"),
