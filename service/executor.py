@@ -154,6 +154,8 @@ class WorkerProcess:
                 return outcome
 
     def _crashed(self, outcome: Outcome) -> Outcome:
+        if self.process is not None:
+            self.process.join(5)  # reap it, so the exit code is known
         code = self.process.exitcode if self.process is not None else None
         self.restart()
         outcome.error = problem(

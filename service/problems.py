@@ -92,24 +92,23 @@ _PATH_PART = re.compile(r"\[(\d+)\]|\.?([A-Za-z_]\w*)")
 
 
 def _document_path(body: Any, loc: tuple) -> tuple[str | int, ...]:
-    """Keep the parts of a pydantic ``loc`` that exist in the document.
+    """Keep the parts of a pydantic ``loc`` that name places in the document.
 
-    pydantic adds union tags (``lambertian_panel``) and validator names to ``loc``; a part
-    that is not a key or index of the input at that point is one of those and is dropped.
+    pydantic adds the union tag (``lambertian_panel``, the object's own ``type``) and
+    validator names (``function-after[...]``) to ``loc``; those are dropped.
     """
     out: list[str | int] = []
     node = body
     for part in loc:
-        if isinstance(node, dict) and part in node:
-            out.append(part)
-            node = node[part]
+        if isinstance(node, dict) and part not in node:
+            if part == node.get("type") or (isinstance(part, str) and "[" in part):
+                continue
+        out.append(part)
+        if isinstance(node, dict):
+            node = node.get(part)
         elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            out.append(part)
             node = node[part]
-        elif isinstance(node, dict | list):
-            continue  # a tag or validator name
         else:
-            out.append(part)
             node = None
     return tuple(out)
 
