@@ -157,7 +157,9 @@ class JobStore:
     def finish(self, job_id: str, state: str, *, error: dict | None = None, note: str | None = None) -> None:
         """Move a running job to a terminal state."""
         assert state in TERMINAL_STATES
-        values = {"state": state, "finished_at": utcnow(), "error": error, "note": note}
+        values = {"state": state, "finished_at": utcnow(), "error": error}
+        if note is not None:  # keep what start-up wrote (re-queued …) otherwise
+            values["note"] = note
         if state == "succeeded":
             values |= {"progress": 1.0, "stage": "done"}
         with self._session() as s, s.begin():
