@@ -9,7 +9,7 @@ the service answers with 413.
 from __future__ import annotations
 
 import json
-import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,28 +28,41 @@ class WorkEstimate:
     rays: int
 
 
+def _cells(area_m2: float, cell_m2: float) -> float:
+    """Patches (or sensor points) covering an area, as a float that may be inf."""
+    with np.errstate(all="ignore"):
+        n = np.float64(area_m2) / np.float64(cell_m2) if cell_m2 > 0 else np.inf
+    return max(1.0, float(np.ceil(n))) if np.isfinite(n) else float("inf")
+
+
 def estimate_work(scene: Scene) -> WorkEstimate:
     """Patch count (area / patch side², per side) and ray count (patches × rays per patch
-    plus sensor points × sensor rays) of a scene."""
+    plus sensor points × sensor rays) of a scene. Counts that overflow are reported as
+    ``sys.maxsize`` (always over any limit)."""
     s = scene.settings.resolved()
     cell_m2 = s.patch_size_m**2
     areas_m2 = {}
-    patches = 0
+    patches = 0.0
     for surface in scene.surfaces:
         area = polygon_area_m2(np.asarray(surface.vertices, dtype=float))
         areas_m2[surface.name] = area
         sides = 2 if surface.two_sided else 1
-        patches += sides * max(1, math.ceil(area / cell_m2))
+        patches += sides * _cells(area, cell_m2)
         for aperture in surface.apertures:
             a = polygon_area_m2(np.asarray(aperture.vertices, dtype=float))
-            patches += sides * max(1, math.ceil(a / cell_m2))
-    points = 0
+            patches += sides * _cells(a, cell_m2)
+    points = 0.0
     for sensor in scene.sensors:
         if sensor.type == "grid":
-            points += max(1, math.ceil(areas_m2.get(sensor.surface, 0.0) / sensor.spacing_m**2))
+            points += _cells(areas_m2.get(sensor.surface, 0.0), sensor.spacing_m**2)
         else:
             points += len(sensor.points)
-    return WorkEstimate(patches, patches * s.rays_per_patch + points * s.sensor_rays)
+    rays = patches * s.rays_per_patch + points * s.sensor_rays
+    return WorkEstimate(_bounded(patches), _bounded(rays))
+
+
+def _bounded(x: float) -> int:
+    return int(x) if np.isfinite(x) and x < sys.maxsize else sys.maxsize
 
 
 def check_work(scene: Scene, *, max_patches: int, max_rays: int) -> WorkEstimate:

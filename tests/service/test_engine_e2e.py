@@ -46,7 +46,10 @@ def test_job_result_equals_the_engines_result(real_client):
     assert job["state"] == "succeeded", job
     got = real_client.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"][0]["result"]
     assert comparable(got) == comparable(engine_document(scene))
-    names = {a["name"] for a in real_client.get(f"/v1/jobs/{job['id']}/artifacts", headers=AUTH_A).json()["artifacts"]}
+    names = {
+        a["name"]
+        for a in real_client.get(f"/v1/jobs/{job['id']}/artifacts", headers=AUTH_A).json()["artifacts"]
+    }
     assert {"result.json", "sensors_workplane.csv", "sensors_probes.csv"} <= names
 
 
@@ -61,8 +64,10 @@ def test_batch_of_20_material_variants_reuses_the_geometry(real_client):
     reflectances = np.linspace(0.1, 0.8, 20)
     body = {
         "base": small_room(settings={"seed": 0, "quality": "draft"}),
-        "variants": [{"name": f"wall-{k:02d}", "materials": {"wall": {"reflectance": float(r)}}}
-                     for k, r in enumerate(reflectances)],
+        "variants": [
+            {"name": f"wall-{k:02d}", "materials": {"wall": {"reflectance": float(r)}}}
+            for k, r in enumerate(reflectances)
+        ],
     }
     r = real_client.post("/v1/jobs", json=body, headers=AUTH_A)
     job = wait_for(real_client, r.json()["id"], AUTH_A, timeout_s=120)
@@ -73,6 +78,8 @@ def test_batch_of_20_material_variants_reuses_the_geometry(real_client):
     assert reused == [False] + [True] * 19
     # Variants applied: brighter walls reflect more light onto the workplane, so its mean
     # illuminance [lx] rises strictly with wall reflectance (same rays, same seed).
-    means = [next(s for s in i["result"]["sensors"] if s["name"] == "workplane")["summary_lx"]["mean"]
-             for i in items]
+    means = [
+        next(s for s in i["result"]["sensors"] if s["name"] == "workplane")["summary_lx"]["mean"]
+        for i in items
+    ]
     assert np.all(np.diff(means) > 0), means

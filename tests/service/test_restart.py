@@ -34,17 +34,24 @@ def free_port() -> int:
 def start_service(
     data_dir: Path, simulate: str, port: int, extra_env: dict | None = None
 ) -> subprocess.Popen:
-    env = os.environ | {
-        "PYTHONPATH": str(ROOT),
-        "HELIODON_DATA_DIR": str(data_dir),
-        "HELIODON_API_KEYS": KEY_A,
-        "HELIODON_SIMULATE": simulate,
-        "HELIODON_PORT": str(port),
-        "HELIODON_JOB_WORKERS": "1",
-    } | (extra_env or {})
+    env = (
+        os.environ
+        | {
+            "PYTHONPATH": str(ROOT),
+            "HELIODON_DATA_DIR": str(data_dir),
+            "HELIODON_API_KEYS": KEY_A,
+            "HELIODON_SIMULATE": simulate,
+            "HELIODON_PORT": str(port),
+            "HELIODON_JOB_WORKERS": "1",
+        }
+        | (extra_env or {})
+    )
     proc = subprocess.Popen(
         [sys.executable, "-c", "from service.server import serve; serve()"],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     end = time.monotonic() + 60
     while time.monotonic() < end:
@@ -71,8 +78,12 @@ def poll(base: str, job_id: str, states, timeout_s: float) -> dict:
     ("simulate", "scene"),
     [
         pytest.param(FAKE, small_room(name="sleep:1.5"), id="fake-engine"),
-        pytest.param(REAL, small_room(settings={"seed": 0, "quality": "draft", "rays_per_patch": 1024}),
-                     id="real-engine", marks=needs_pipeline),
+        pytest.param(
+            REAL,
+            small_room(settings={"seed": 0, "quality": "draft", "rays_per_patch": 1024}),
+            id="real-engine",
+            marks=needs_pipeline,
+        ),
     ],
 )
 def test_sigkill_with_jobs_queued_and_running(tmp_path, simulate, scene):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ...schemas import Problem
 
 _DESCRIPTIONS = {
+    400: "The body cannot be read (not UTF-8 text)",
     401: "Missing or unknown API key",
     404: "No such job for this key",
     409: "The job is not in a state that allows this",

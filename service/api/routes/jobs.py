@@ -79,7 +79,7 @@ def owned_job(store, job_id: str, owner: str) -> JobRecord:
             "description": "Accepted and stored; poll the Location",
             "headers": {"Location": {"description": "URL of the job", "schema": {"type": "string"}}},
         },
-        **problem_responses(401, 413, 422),
+        **problem_responses(400, 401, 413, 422),
     },
 )
 def create_job(

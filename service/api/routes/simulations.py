@@ -30,7 +30,7 @@ router = APIRouter(prefix="/v1", tags=["simulations"])
             "description": "The result document (the CLI's result.json): illuminance [lx], "
             "daylight factor [%], luminance [cd/m²], each quantity naming its unit."
         },
-        **problem_responses(401, 413, 422, 503, 504),
+        **problem_responses(400, 401, 413, 422, 503, 504),
     },
 )
 def create_simulation(
