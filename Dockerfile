@@ -1,0 +1,24 @@
+# Heliodon service image. Build: docker build -t heliodon .
+# Run:   docker run -p 8000:8000 -e HELIODON_API_KEYS=change-me -v heliodon-data:/data heliodon
+FROM python:3.11-slim AS build
+WORKDIR /app
+COPY . .
+# The README's install command (creates /app/.venv; installs Mesa when run as root).
+RUN bash scripts/setup.sh
+
+FROM python:3.11-slim
+# Off-screen rendering (VTK) needs Mesa's GL, EGL and OSMesa.
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends libgl1 libegl1 libosmesa6 libxrender1 libglu1-mesa \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --create-home --uid 10001 heliodon \
+ && mkdir /data && chown heliodon /data
+COPY --from=build --chown=heliodon /app /app
+USER heliodon
+WORKDIR /app
+ENV HELIODON_HOST=0.0.0.0 HELIODON_PORT=8000 HELIODON_DATA_DIR=/data PATH=/app/.venv/bin:$PATH
+EXPOSE 8000
+VOLUME /data
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s \
+  CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4)"
+CMD ["heliodon", "serve"]
