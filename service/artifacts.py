@@ -1,0 +1,84 @@
+"""Job artifacts on local disk: result.json, a CSV per sensor set, and any pictures.
+
+The files are the CLI's own (``engine.outputs.write_outputs``); this module lists them
+and names their media types.
+
+Layout under a job's directory: a single-scene job writes its files at the top level; a
+batch writes one sub-directory per item, named after the item. Artifact names are the
+POSIX paths relative to the job's directory (``result.json``, ``north/result.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import mimetypes
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MEDIA_TYPES = {
+    ".json": "application/json",
+    ".csv": "text/csv",
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".jpeg": "image/jpeg",
+    ".svg": "image/svg+xml",
+    ".exr": "image/x-exr",
+    ".hdr": "image/vnd.radiance",
+    ".tif": "image/tiff",
+    ".tiff": "image/tiff",
+    ".txt": "text/plain",
+}
+
+
+def media_type(path: Path) -> str:
+    """IANA media type of an artifact, from its suffix."""
+    known = MEDIA_TYPES.get(path.suffix.lower())
+    return known or mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def dumps_document(document: dict) -> str:
+    """The result document as JSON text (numpy values turned into lists and numbers)."""
+    return json.dumps(document, indent=1, default=_json_default, allow_nan=False)
+
+
+def write_artifacts(solution: Any, out_dir: Path) -> list[Path]:
+    """The CLI's files for one solved scene (engine.outputs.write_outputs): result.json,
+    ``sensors_<name>.csv`` per sensor set, and pictures where the engine renders them."""
+    from engine.outputs import write_outputs
+
+    return list(write_outputs(solution, out_dir))
+
+
+@dataclass(frozen=True)
+class ArtifactFile:
+    name: str
+    size_bytes: int
+    media_type: str
+
+
+def list_artifacts(job_dir: Path) -> list[ArtifactFile]:
+    """Every file under a job's directory, sorted by name."""
+    if not job_dir.is_dir():
+        return []
+    files = sorted(p for p in job_dir.rglob("*") if p.is_file() and not p.name.startswith("."))
+    return [ArtifactFile(p.relative_to(job_dir).as_posix(), p.stat().st_size, media_type(p)) for p in files]
+
+
+def artifact_path(job_dir: Path, name: str) -> Path | None:
+    """The file for an artifact name, or None (missing, or outside the job's directory)."""
+    root = job_dir.resolve()
+    path = (root / name).resolve()
+    if not path.is_relative_to(root) or not path.is_file():
+        return None
+    return path
