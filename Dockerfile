@@ -7,9 +7,9 @@ COPY . .
 RUN bash scripts/setup.sh
 
 FROM python:3.11-slim
-# Off-screen rendering (VTK) needs Mesa's GL, EGL and OSMesa.
+# Off-screen rendering (VTK, EGL window) needs Mesa's GL and EGL.
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libgl1 libegl1 libosmesa6 libxrender1 libglu1-mesa \
+ && apt-get install -y --no-install-recommends libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libxrender1 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --create-home --uid 10001 heliodon \
  && mkdir /data && chown heliodon /data

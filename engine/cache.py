@@ -178,6 +178,7 @@ class GeometryCache:
         self.directory = Path(directory) if directory is not None else None
         self.max_items = max_items
         self._items: OrderedDict[str, GeometryArtefact] = OrderedDict()
+        self._extra: OrderedDict[str, object] = OrderedDict()
         self.hits = 0
         self.misses = 0
 
@@ -207,6 +208,19 @@ class GeometryCache:
         path = self._path(art.key)
         if path is not None:
             save_artefact(art, path)
+
+    def get_extra(self, key: str):
+        """A derived, in-memory-only item (direct light, the arrival operator) or None."""
+        if key in self._extra:
+            self._extra.move_to_end(key)
+            return self._extra[key]
+        return None
+
+    def put_extra(self, key: str, value) -> None:
+        self._extra[key] = value
+        self._extra.move_to_end(key)
+        while len(self._extra) > 4 * self.max_items:
+            self._extra.popitem(last=False)
 
     def _remember(self, art: GeometryArtefact) -> None:
         self._items[art.key] = art

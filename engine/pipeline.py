@@ -7,6 +7,8 @@ geometry and ray settings are unchanged.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,7 +29,7 @@ from .solve import SolveResult, solve_radiosity
 
 Progress = Callable[[str, float], None]
 
-SOURCE_LOSS_RAYS = 1 << 16
+SOURCE_LOSS_RAYS = 1 << 14
 
 
 @dataclass(frozen=True)
@@ -174,32 +176,29 @@ def simulate(
             cache.put(art)
     times = dict(art.build_seconds) if not reused else {"geometry_cache_hit_s": time.perf_counter() - t_start}
     patches, ff = art.patches, art.form_factors
-    tracer = RayTracer(patches.vertices_m, patches.triangles)
-    offset = ray_offset_m(patches.diagonal_m)
     rho, tau = material_arrays(scene, patches)
+    sensor_pts = np.concatenate([lay.points_m for lay in art.layouts]) if art.layouts else np.zeros((0, 3))
+    sensor_nrm = np.concatenate([lay.normals for lay in art.layouts]) if art.layouts else np.zeros((0, 3))
 
     report("direct light", 0.0)
     t = time.perf_counter()
-    sources = light_sources(scene, _photometric_sources())
-    qp, qw, qo = patch_quadrature(patches)
-    e_q = direct_illuminance_lx(sources, qp, patches.normal[qo], tracer, offset).sum(axis=0)
-    e0 = np.bincount(qo, weights=qw * e_q, minlength=patches.n_patches)
-    sensor_pts = np.concatenate([lay.points_m for lay in art.layouts]) if art.layouts else np.zeros((0, 3))
-    sensor_nrm = np.concatenate([lay.normals for lay in art.layouts]) if art.layouts else np.zeros((0, 3))
-    e0_sensors = direct_illuminance_lx(sources, sensor_pts, sensor_nrm, tracer, offset).sum(axis=0)
+    dkey = direct_key(scene, art.key)
+    direct = cache.get_extra(dkey) if cache is not None else None
+    if direct is None:
+        direct = direct_light(scene, settings, patches, tau, sensor_pts, sensor_nrm, report)
+        if cache is not None:
+            cache.put_extra(dkey, direct)
+    e0, e0_sensors, day = direct.patches_lx, direct.sensors_lx, direct.daylight
     times["direct_s"] = time.perf_counter() - t
-    day = None
-    if scene.sky is not None:
-        report("daylight", 0.0)
-        t = time.perf_counter()
-        day = daylight_step(scene, settings, patches, tau, (qp, qw, qo), sensor_pts, sensor_nrm)
-        e0 = e0 + day.patches_lx
-        e0_sensors = e0_sensors + day.sensors.total_lx
-        times["daylight_s"] = time.perf_counter() - t
 
     report("solve", 0.0)
     t = time.perf_counter()
-    arrival = ff.arrival_operator(patches.area_m2)
+    akey = "arrival:" + art.key
+    arrival = cache.get_extra(akey) if cache is not None else None
+    if arrival is None:
+        arrival = ff.arrival_operator(patches.area_m2)
+        if cache is not None:
+            cache.put_extra(akey, arrival)
     sol = solve_radiosity(
         arrival,
         rho,
@@ -242,7 +241,7 @@ def simulate(
     times["sensors_s"] = time.perf_counter() - t
 
     report("energy", 0.0)
-    energy = energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, settings.seed, day)
+    energy = energy_balance(patches, ff, direct, rho, tau, b, h)
     times["total_s"] = time.perf_counter() - t_start
     report("done", 1.0)
     counts = {
@@ -258,6 +257,65 @@ def simulate(
 
 
 OPEN_SKY_RAYS_PER_PATCH = 256
+
+
+@dataclass(frozen=True)
+class DirectLight:
+    """Light straight from the sources, which depends on geometry, luminaires, sky and
+    glazing but not on reflectances (so material variants reuse it).
+
+    patches_lx (n,), sensors_lx (k,): E₀ [lx]; daylight: the Daylight part or None;
+    luminaire_flux_lm; luminaire_escaped_lm / luminaire_backface_lm: direct luminaire flux
+    leaving the scene / falling on black back faces (independent ray estimates) [lm]
+    """
+
+    patches_lx: np.ndarray
+    sensors_lx: np.ndarray
+    daylight: Daylight | None
+    luminaire_flux_lm: float
+    luminaire_escaped_lm: float
+    luminaire_backface_lm: float
+
+
+def direct_key(scene: Scene, geometry: str) -> str:
+    """What direct light depends on beyond the geometry: sources, sky, glazing."""
+    doc = {
+        "geometry": geometry,
+        "luminaires": [x.model_dump(mode="json") for x in scene.luminaires],
+        "files": {k: v.model_dump(mode="json") for k, v in scene.photometric_files.items()},
+        "sky": scene.sky.model_dump(mode="json") if scene.sky is not None else None,
+        "north_deg": scene.north_deg,
+        "glazing": {k: [m.transmittance, m.transmission_model] for k, m in scene.materials.items()},
+    }
+    return "direct:" + hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def direct_light(scene, settings, patches, tau, sensor_pts, sensor_nrm, report) -> DirectLight:
+    """E₀ from luminaires and daylight on every patch (quadrature mean) and sensor."""
+    tracer = RayTracer(patches.vertices_m, patches.triangles)
+    offset = ray_offset_m(patches.diagonal_m)
+    sources = light_sources(scene, _photometric_sources())
+    qp, qw, qo = patch_quadrature(patches)
+    e_q = direct_illuminance_lx(sources, qp, patches.normal[qo], tracer, offset).sum(axis=0)
+    e0 = np.bincount(qo, weights=qw * e_q, minlength=patches.n_patches)
+    e0_sensors = direct_illuminance_lx(sources, sensor_pts, sensor_nrm, tracer, offset).sum(axis=0)
+    losses = [
+        source_loss_lm(s, patches, tracer, SOURCE_LOSS_RAYS, settings.seed + k) for k, s in enumerate(sources)
+    ]
+    day = None
+    if scene.sky is not None:
+        report("daylight", 0.0)
+        day = daylight_step(scene, settings, patches, tau, (qp, qw, qo), sensor_pts, sensor_nrm)
+        e0 = e0 + day.patches_lx
+        e0_sensors = e0_sensors + day.sensors.total_lx
+    return DirectLight(
+        e0,
+        e0_sensors,
+        day,
+        float(sum(s.flux_lm for s in sources)),
+        float(sum(x[0] for x in losses)),
+        float(sum(x[1] for x in losses)),
+    )
 
 
 @dataclass(frozen=True)
@@ -309,7 +367,7 @@ def _photometric_sources():
     return photometric_sources
 
 
-def energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, seed, day=None) -> Energy:
+def energy_balance(patches, ff, direct: DirectLight, rho, tau, b, h) -> Energy:
     """Where the light went [lm] (see ``Energy``).
 
     Light in: luminaire flux, daylight entering through openings (measured at the
@@ -317,13 +375,13 @@ def energy_balance(patches, ff, sources, tracer, rho, tau, e0, b, h, seed, day=N
     an opening). Light out: absorbed by surfaces and black back faces, or escaped
     (directly from luminaires, reflected out of the scene, transmitted out by glazing).
     """
+    day = direct.daylight
+    e0 = direct.patches_lx
+    direct_escaped, direct_back = direct.luminaire_escaped_lm, direct.luminaire_backface_lm
     a = patches.area_m2
-    emitted = float(sum(s.flux_lm for s in sources))
+    emitted = direct.luminaire_flux_lm
     if day is not None:
         emitted += sum(day.entering_lm.values()) + float((a * day.patches_not_via_lx).sum())
-    losses = [source_loss_lm(s, patches, tracer, SOURCE_LOSS_RAYS, seed + k) for k, s in enumerate(sources)]
-    direct_escaped = sum(x[0] for x in losses)
-    direct_back = sum(x[1] for x in losses)
     leaving = a * b
     per_patch_absorbed = a * (1 - rho - tau) * h + leaving * ff.backface_fraction
     absorbed = float(per_patch_absorbed.sum()) + direct_back

@@ -28,7 +28,9 @@ from .errors import SceneError, format_path
 from .geometry import planarity_deviation_m, plane_frame, polygon_area_m2
 from .tolerances import TOL
 
-Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+COORDINATE_LIMIT_M = 1e6
+Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M, allow_inf_nan=False)]
+Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 Polygon3 = Annotated[
     list[Vec3], Field(min_length=3, description="Vertices [m], right-hand rule gives the front side.")
 ]

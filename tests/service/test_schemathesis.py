@@ -52,11 +52,6 @@ def base_url(tmp_path_factory):
     proc.wait(20)
 
 
-# Known engine bug (not the service's): engine/scene.py's polygon validators let shapely's
-# GEOSException escape for coordinates near float max (e.g. 1e308), which pydantic does not
-# turn into a validation error, so the request ends as a 500. Remove this marker once the
-# scene validators turn GEOSException (or non-finite intermediate values) into ValueError.
-@pytest.mark.xfail(reason="engine.scene: GEOSException escapes validation for huge coordinates", strict=False)
 @schema.parametrize()
 @settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
 def test_api_conforms(case, base_url):
