@@ -393,8 +393,18 @@ def direct_daylight(
     return DaylightDirect(a, b, sun, via, noise)
 
 
-def opening_inflow_lm(ds: DaylightScene, sky: SkyDistribution, seed: int, rays: int = INFLOW_RAYS) -> dict:
-    """Daylight flux entering through each opening [lm], measured at the opening.
+def per_opening_lm(ds: DaylightScene, cell_flux_lm: np.ndarray) -> dict[str, float]:
+    """Cell fluxes [lm] summed per opening (aperture, transmitting surface or hole)."""
+    out: dict[str, float] = {}
+    for name, f in zip(ds.cell_element, cell_flux_lm, strict=True):
+        out[name] = out.get(name, 0.0) + float(f)
+    return out
+
+
+def opening_inflow_lm(
+    ds: DaylightScene, sky: SkyDistribution, seed: int, rays: int = INFLOW_RAYS
+) -> np.ndarray:
+    """Daylight flux entering through each opening cell [lm] (k,), measured at the opening.
 
     Each cell's outer face gathers sky, ground and sun over its outward hemisphere
     (cosine-weighted rays, with obstructions outside), weighted by the cell's own
@@ -402,7 +412,7 @@ def opening_inflow_lm(ds: DaylightScene, sky: SkyDistribution, seed: int, rays: 
     the energy balance compares two estimates.
     """
     if ds.n_cells == 0:
-        return {}
+        return np.zeros(0)
     k = ds.n_cells
     out_n = -ds.cell_normal
     start = ds.cell_centroid_m + ds.offset_m * out_n
@@ -425,11 +435,7 @@ def opening_inflow_lm(ds: DaylightScene, sky: SkyDistribution, seed: int, rays: 
             e[lit] += (
                 sun.direct_normal_illuminance_lx * cos[lit] * tau_s * _cell_transmittance(ds, lit, cos[lit])
             )
-    flux = e * ds.cell_area_m2
-    result: dict[str, float] = {}
-    for name, f in zip(ds.cell_element, flux, strict=True):
-        result[name] = result.get(name, 0.0) + float(f)
-    return result
+    return e * ds.cell_area_m2
 
 
 def _cell_transmittance(ds: DaylightScene, cells: np.ndarray, cos: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cache import GeometryArtefact, GeometryCache, geometry_key
-from .daylight import DaylightDirect, daylight_scene, direct_daylight, opening_inflow_lm
+from .daylight import DaylightDirect, daylight_scene, direct_daylight, opening_inflow_lm, per_opening_lm
 from .direct import direct_illuminance_lx, light_sources, source_loss_lm
 from .errors import CancelledError, ResourceLimitError
 from .formfactors import exact_form_factors, hemisphere_form_factors, patch_quadrature
@@ -80,11 +80,21 @@ class Solution:
     energy: Energy
     solve: SolveResult
     document: dict = field(repr=False)
+    direct: DirectLight | None = field(default=None, repr=False)
 
     @property
     def luminance_cd_m2(self) -> np.ndarray:
-        """Patch luminance L = B / π [cd/m²]."""
+        """Patch luminance L = B / π [cd/m²] (reflected light)."""
         return self.exitance_lm_m2 / np.pi
+
+    @property
+    def apparent_luminance_cd_m2(self) -> np.ndarray:
+        """What a viewer in the room sees [cd/m²]: B / π, plus for glazing the daylight it
+        lets in as a diffuse equivalent (transmitted exitance / π)."""
+        day = self.direct.daylight
+        if day is None:
+            return self.luminance_cd_m2
+        return (self.exitance_lm_m2 + day.transmitted_exitance_lm_m2) / np.pi
 
 
 def _reporter(progress: Progress | None, cancel: Callable[[], bool] | None) -> Progress:
@@ -253,7 +263,7 @@ def simulate(
         "geometry_reused": reused,
     }
     doc = result_document(scene, settings, patches, results, energy, sol, h, b, counts, times, day)
-    return Solution(scene, settings, patches, b, h, e0, tuple(results), energy, sol, doc)
+    return Solution(scene, settings, patches, b, h, e0, tuple(results), energy, sol, doc, direct)
 
 
 OPEN_SKY_RAYS_PER_PATCH = 256
@@ -324,7 +334,8 @@ class Daylight:
 
     patches_lx (n,): direct daylight on each patch (quadrature mean) [lx];
     patches_not_via_lx (n,): the part that did not come through an opening [lx];
-    sensors: DaylightDirect at the sensor points; entering_lm: flux through each opening
+    sensors: DaylightDirect at the sensor points; entering_lm: flux through each opening;
+    transmitted_exitance_lm_m2 (n,): daylight let in per unit area of each glazed patch
     """
 
     sky: SkyDistribution
@@ -332,6 +343,7 @@ class Daylight:
     patches_not_via_lx: np.ndarray
     sensors: DaylightDirect
     entering_lm: dict
+    transmitted_exitance_lm_m2: np.ndarray
 
 
 def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_nrm) -> Daylight:
@@ -354,8 +366,13 @@ def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_
     total = np.bincount(qo, weights=qw * on_patches.total_lx, minlength=n)
     not_via = np.bincount(qo, weights=qw * on_patches.not_via_openings_lx, minlength=n)
     on_sensors = direct_daylight(ds, sky, sensor_pts, sensor_nrm, settings.sensor_rays, settings.seed + 1)
-    entering = opening_inflow_lm(ds, sky, settings.seed + 2)
-    return Daylight(sky, total, not_via, on_sensors, entering)
+    cell_flux = opening_inflow_lm(ds, sky, settings.seed + 2)
+    # glazing seen from inside looks as bright as the light it lets in: its diffuse
+    # equivalent exitance, for pictures
+    transmitted = np.zeros(n)
+    glazed = np.flatnonzero(tau > 0)
+    transmitted[glazed] = cell_flux[: len(glazed)] / patches.area_m2[glazed]
+    return Daylight(sky, total, not_via, on_sensors, per_opening_lm(ds, cell_flux), transmitted)
 
 
 def _photometric_sources():
