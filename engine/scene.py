@@ -431,6 +431,8 @@ class PerezSky(_Model):
             raise ValueError("give the sun position as angles or as location + datetime")
         if (self.location is None) != (self.datetime is None):
             raise ValueError("give both location and datetime, or neither")
+        if self.datetime is not None and self.datetime.utcoffset() is None:
+            raise field_error(("datetime",), "needs a UTC offset, e.g. 2024-06-21T12:00:00+02:00")
         return self
 
 

@@ -117,3 +117,28 @@ def test_malformed_file_names_the_luminaire_and_line():
     with pytest.raises(PhotometryError) as info:
         photometric_sources(s, s.luminaires[0])
     assert info.value.line == 4 and "'L'" in str(info.value)
+
+
+def test_ies_and_ldt_of_one_distribution_light_a_room_alike():
+    # asym_c_2019.ies and asym_isym0.ldt hold the same analytic distribution
+    # (I = 300 cos γ (1 + 0.5 cos C + 0.3 sin C), see tests/data/photometry/generate.py);
+    # in a furnished-free grey room the full solution (direct + interreflection) agrees
+    from engine.pipeline import simulate
+    from engine.rooms import box_surfaces
+
+    def room(kind, text):
+        return Scene.model_validate(
+            {
+                "materials": {"wall": {"reflectance": 0.5}},
+                "surfaces": box_surfaces(4.0, 4.0, 3.0),
+                "luminaires": [_lum(position=[2.0, 2.0, 2.9], spin_deg=30.0, **{kind: text})],
+                "sensors": [{"name": "g", "type": "grid", "surface": "floor", "height_m": 0.8, "spacing_m": 0.5}],
+                "settings": {"quality": "draft"},
+            }
+        )
+
+    ies = simulate(room("ies", read_text("asym_c_2019.ies")))
+    ldt = simulate(room("ldt", read_text("asym_isym0.ldt")))
+    assert_allclose(ldt.sensors[0].illuminance_lx, ies.sensors[0].illuminance_lx, rtol=0.01)
+    assert ldt.energy.emitted_lm == pytest.approx(ies.energy.emitted_lm, rel=0.01)
+    assert abs(ies.energy.balance_error) < 0.005
