@@ -82,6 +82,9 @@ def main() -> int:
         rows.append(("job submissions accepted [1/s] (SQLite)", f"{rate:.0f}"))
         for job_id in ids:
             client.delete(f"/v1/jobs/{job_id}", headers=AUTH)
+        # cancelling the running one restarted the job worker: warm the fresh worker (engine
+        # imports, Embree start-up) so that neither of the timed runs below pays for it
+        wait(client, client.post("/v1/jobs", json=body, headers=AUTH).json()["id"])
 
         refl = np.linspace(0.1, 0.8, 20)
         variants = [
