@@ -53,12 +53,14 @@ from engine.scene import Scene  # noqa: E402
 SIZES = {1000: 0.58, 5000: 0.25, 20000: 0.123, 50000: 0.076}
 # simulate() runs per size: at least 3 except at 50k, where each run costs ~30 s on 2 cores
 REPEATS = {1000: 5, 5000: 3, 20000: 3, 50000: 2}
-RAW_REPEATS = 3
+RAW_REPEATS = 3  # at most this many (raw trace, form-factor stage) pairs per size
 RAW_MAX_RAYS = 1 << 23  # raw-throughput rays per size (a subset of patches above this)
 RATIO_TARGET = 0.7
 E2E_TARGET_S = 10.0
 E2E_TARGET_PATCHES = 20000
 MIB = 1 << 20
+# simulate() stages in the result document's timings_s ("other" = total − these)
+STAGES = ("patches", "form_factors", "sensor_rays", "direct", "solve", "sensors")
 
 
 # ------------------------------------------------------------------ scene
@@ -183,31 +185,63 @@ def form_factor_rays(
     return origins, directions, len(idx)
 
 
-def raw_throughput(tracer: RayTracer, origins_m: np.ndarray, directions: np.ndarray, repeats: int) -> dict:
-    """Median rays/s of plain multi-threaded closest-hit tracing of precomputed rays.
+def timed(fn) -> tuple[float, float, object]:
+    """(wall seconds, process CPU seconds, result) of ``fn()``; CPU ÷ wall = cores kept busy."""
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def raw_traces(tracer: RayTracer, origins_m: np.ndarray, directions: np.ndarray) -> dict:
+    """Plain multi-threaded closest-hit tracing of precomputed rays: {name: (wall_s, cpu_s)}.
 
     ``intersect``: RayTracer.intersect (hit triangle and distance);
     ``chunks``: RayTracer.map_chunks over CHUNK_RAYS-ray chunks of intersect_serial
     (hit triangle only) — the kernel the form-factor stage calls.
     """
     m = len(origins_m)
-    tracer.intersect_serial(origins_m[:1024], directions[:1024])  # commit the BVH first
 
     def chunk(a: int, b: int) -> None:
         tracer.intersect_serial(origins_m[a:b], directions[a:b])
 
-    out = {}
-    for name, trace in (
-        ("intersect", lambda: tracer.intersect(origins_m, directions)),
-        ("chunks", lambda: tracer.map_chunks(chunk, m, CHUNK_RAYS)),
-    ):
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            trace()
-            times.append(time.perf_counter() - t)
-        out[name] = m / statistics.median(times)
-    return out
+    runs = {
+        "intersect": lambda: tracer.intersect(origins_m, directions),
+        "chunks": lambda: tracer.map_chunks(chunk, m, CHUNK_RAYS),
+    }
+    return {name: timed(fn)[:2] for name, fn in runs.items()}
+
+
+def paired_stage_and_raw(patches, rays_per_patch: int, seed: int, raw_max_rays: int, repeats: int) -> dict:
+    """Raw Embree and the form-factor stage back to back, ``repeats`` times, one tracer.
+
+    Pairing keeps the ratio honest on a machine whose load drifts: each ratio divides the
+    stage's rays/s by the raw rays/s measured seconds before it. Returns medians.
+    """
+    tracer = RayTracer(patches.vertices_m, patches.triangles)
+    o, d, used = form_factor_rays(patches, rays_per_patch, seed, raw_max_rays)
+    tracer.intersect_serial(o[:1024], d[:1024])  # commit the BVH first
+    ff_rays = patches.n_patches * rays_per_patch
+    rows = []
+    nnz = 0
+    for _ in range(repeats):
+        raw = raw_traces(tracer, o, d)
+        wall, cpu, ff = timed(lambda: hemisphere_form_factors(patches, tracer, rays_per_patch, seed))
+        nnz = ff.matrix.nnz
+        del ff
+        best = max(len(o) / w for w, _ in raw.values())
+        rows.append(
+            {
+                "raw_intersect_rays_per_s": len(o) / raw["intersect"][0],
+                "raw_chunks_rays_per_s": len(o) / raw["chunks"][0],
+                "raw_cores_busy": raw["chunks"][1] / raw["chunks"][0],
+                "ff_s": wall,
+                "ff_rays_per_s": ff_rays / wall,
+                "ff_cores_busy": cpu / wall,
+                "ratio": (ff_rays / wall) / best,
+            }
+        )
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
+    return {**med, "pairs": repeats, "raw_rays": len(o), "raw_patches": used, "ff_nnz": nnz}
 
 
 def bvh_build_s(patches) -> float:
@@ -236,12 +270,13 @@ def size_case(patch_size_m: float, repeats: int, rays_per_patch: int | None, raw
         iterations = sol.solve.iterations
         patches = sol.patches
         del sol
+        runs[-1]["other"] = runs[-1]["total"] - sum(runs[-1].get(k, 0.0) for k in STAGES)
     peak_mib = peak_rss_mib()  # before the raw rays are allocated
     settings = scene.settings.resolved()
     bvh_s = bvh_build_s(patches)
-    tracer = RayTracer(patches.vertices_m, patches.triangles)
-    o, d, used = form_factor_rays(patches, settings.rays_per_patch, settings.seed, raw_max_rays)
-    raw = raw_throughput(tracer, o, d, RAW_REPEATS)
+    paired = paired_stage_and_raw(
+        patches, settings.rays_per_patch, settings.seed, raw_max_rays, min(repeats, RAW_REPEATS)
+    )
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     return {
         "patch_size_m": patch_size_m,
@@ -256,9 +291,7 @@ def size_case(patch_size_m: float, repeats: int, rays_per_patch: int | None, raw
         "median_s": med,
         "all_runs_s": runs,
         "bvh_build_s": bvh_s,
-        "raw_rays": len(o),
-        "raw_patches": used,
-        "raw_rays_per_s": raw,
+        "paired": paired,
         "base_rss_mib": base_mib,
         "peak_rss_mib": peak_mib,
     }
@@ -323,6 +356,7 @@ def size_table(results: list[dict]) -> str:
         "ff rays",
         "ff [s]",
         "ff rays/s",
+        "paired ff rays/s",
         "raw intersect/s",
         "raw chunks/s",
         "ratio",
@@ -336,8 +370,7 @@ def size_table(results: list[dict]) -> str:
     rows = []
     for r in results:
         ff_s = r["median_s"]["form_factors"]
-        ff_rate = r["form_factor_rays"] / ff_s
-        raw = max(r["raw_rays_per_s"].values())
+        p = r["paired"]
         delta = r["peak_rss_mib"] - r["base_rss_mib"]
         rows.append(
             [
@@ -345,10 +378,11 @@ def size_table(results: list[dict]) -> str:
                 str(r["runs"]),
                 _m(r["form_factor_rays"]),
                 f"{ff_s:.3f}",
-                _m(ff_rate),
-                _m(r["raw_rays_per_s"]["intersect"]),
-                _m(r["raw_rays_per_s"]["chunks"]),
-                f"{ff_rate / raw:.2f}",
+                _m(r["form_factor_rays"] / ff_s),
+                _m(p["ff_rays_per_s"]),
+                _m(p["raw_intersect_rays_per_s"]),
+                _m(p["raw_chunks_rays_per_s"]),
+                f"{p['ratio']:.2f}",
                 f"{r['median_s']['solve']:.3f}",
                 str(r["iterations"]),
                 f"{r['median_s']['end_to_end']:.2f}",
@@ -361,25 +395,30 @@ def size_table(results: list[dict]) -> str:
 
 
 def stage_table(results: list[dict]) -> str:
-    """Table 1b: median seconds per simulate() stage, BVH build and raw-ray sample size.
+    """Table 1b: median seconds per simulate() stage, BVH build, and the paired run's details.
 
-    "other" is total minus the timed stages: mostly the energy balance's source-loss rays
-    and the result document.
+    "other" is total minus the timed stages (per run, then the median): mostly the energy
+    balance's source-loss rays and the result document. "cores busy" is process CPU time ÷
+    wall time during the paired form-factor stage and raw trace.
     """
-    stages = ["patches", "form_factors", "sensor_rays", "direct", "solve", "sensors"]
-    headers = ["patches", *(f"{s} [s]" for s in stages), "other [s]", "total [s]"]
-    headers += ["bvh build [s]", "raw rays (patches)"]
-    rows = [
-        [
-            str(r["patches"]),
-            *(f"{r['median_s'].get(s, float('nan')):.3f}" for s in stages),
-            f"{r['median_s']['total'] - sum(r['median_s'].get(s, 0.0) for s in stages):.3f}",
-            f"{r['median_s']['total']:.3f}",
-            f"{r['bvh_build_s']:.3f}",
-            f"{_m(r['raw_rays'])} ({r['raw_patches']})",
-        ]
-        for r in results
-    ]
+    headers = ["patches", *(f"{s} [s]" for s in STAGES), "other [s]", "total [s]"]
+    headers += ["bvh build [s]", "raw rays (patches)", "pairs", "cores busy ff/raw", "F nnz/row"]
+    rows = []
+    for r in results:
+        p = r["paired"]
+        rows.append(
+            [
+                str(r["patches"]),
+                *(f"{r['median_s'].get(s, float('nan')):.3f}" for s in STAGES),
+                f"{r['median_s']['other']:.3f}",
+                f"{r['median_s']['total']:.3f}",
+                f"{r['bvh_build_s']:.3f}",
+                f"{_m(p['raw_rays'])} ({p['raw_patches']})",
+                str(p["pairs"]),
+                f"{p['ff_cores_busy']:.2f}/{p['raw_cores_busy']:.2f}",
+                f"{p['ff_nnz'] / r['patches']:.0f}",
+            ]
+        )
     return format_table(headers, rows)
 
 
@@ -399,7 +438,7 @@ def targets(results: list[dict]) -> list[str]:
     """One line per target: met or not, with the figure."""
     lines = []
     for r in results:
-        ratio = (r["form_factor_rays"] / r["median_s"]["form_factors"]) / max(r["raw_rays_per_s"].values())
+        ratio = r["paired"]["ratio"]
         verdict = "met" if ratio >= RATIO_TARGET else "NOT met"
         lines.append(f"  ratio ≥ {RATIO_TARGET} at {r['patches']} patches: {ratio:.2f} — {verdict}")
     near = [r for r in results if abs(r["patches"] - E2E_TARGET_PATCHES) < 0.2 * E2E_TARGET_PATCHES]
@@ -492,6 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"scene: furnished office 9 × 8 × 3 m, 9 desks, 12 ceiling panels{'; QUICK mode' if args.quick else ''}"
     )
+    load_before = os.getloadavg()
     results = []
     for n in sizes:
         print(f"… {n} patches (patch_size_m = {SIZES[n]}, {reps(n)} runs)", file=sys.stderr, flush=True)
@@ -499,19 +539,32 @@ def main(argv: list[str] | None = None) -> int:
     print(f"reuse: {reuse_size} patches", file=sys.stderr, flush=True)
     reuse = in_child(reuse_case, SIZES[reuse_size], reps(reuse_size), args.rays_per_patch)
 
+    load_after = os.getloadavg()
+    print(
+        f"load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in load_before)}; "
+        f"after: {', '.join(f'{x:.2f}' for x in load_after)}"
+        + (
+            "  — WARNING: the machine was busy before the start; times are pessimistic"
+            if load_before[0] > 0.5
+            else ""
+        )
+    )
     print()
     print(
-        "Table 1 — per patch count (medians of 'runs' simulate() calls; raw Embree rays/s are medians of "
-        f"{RAW_REPEATS} traces of the same rays, precomputed; ratio = ff rays/s ÷ best raw rays/s, "
-        f"target ≥ {RATIO_TARGET}; Δ RSS = peak − RSS after imports and scene validation, "
-        "each size in a fresh child process)"
+        "Table 1 — per patch count, each in a fresh child process. ff [s], ff rays/s, solve, e2e: medians "
+        "of 'runs' simulate() calls. Paired: up to "
+        f"{RAW_REPEATS} times, the stage's own rays (precomputed, untimed) traced raw, then "
+        "hemisphere_form_factors on the same tracer; ratio = median over pairs of paired ff rays/s ÷ the "
+        f"better raw rays/s, target ≥ {RATIO_TARGET}. Δ RSS = peak − RSS after imports and scene validation."
     )
     print(size_table(results))
     for r in results:
         if r["runs"] < 3:
             print(f"  note: {r['patches']} patches: {r['runs']} run(s) only (each is long); median of those")
     print()
-    print("Table 1b — median seconds per simulate() stage")
+    print(
+        "Table 1b — median seconds per simulate() stage; the paired run's sample, pairs, cores kept busy, nnz"
+    )
     print(stage_table(results))
     print()
     print("Targets")
@@ -523,7 +576,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(reuse_table(reuse))
     if args.json:
-        args.json.write_text(json.dumps({"machine": info, "sizes": results, "reuse": reuse}, indent=2))
+        args.json.write_text(
+            json.dumps(
+                {"machine": info, "load": [load_before, load_after], "sizes": results, "reuse": reuse},
+                indent=2,
+            )
+        )
     return 0
 
 
