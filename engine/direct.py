@@ -30,7 +30,8 @@ from .sampling import (
 )
 from .scene import LambertianPanel, LambertianPointLuminaire, PointLuminaire, Scene
 
-AREA_VISIBILITY_GRID = 3  # shadow-ray targets per side of an area source
+AREA_VISIBILITY_COARSE = 2  # shadow-ray targets per side of an area source
+AREA_VISIBILITY_FINE = 4  # in penumbra
 
 
 @dataclass(frozen=True)
@@ -144,16 +145,32 @@ def point_source_illuminance_lx(
 def area_source_illuminance_lx(
     src: AreaSource, points_m: np.ndarray, normals: np.ndarray, tracer: RayTracer, offset_m: float
 ) -> np.ndarray:
-    """E = π L F × visible fraction [lx] at each receiver."""
-    f = contour_form_factor(points_m, normals, src.polygon_m[None, :, :])
-    e = np.pi * src.luminance_cd_m2 * f
-    on = np.flatnonzero(e > 0)
-    if len(on):
-        targets = src.grid_points_m(AREA_VISIBILITY_GRID)
+    """E = π L F × visible fraction [lx] at each receiver.
+
+    Visibility: shadow rays to a 2 × 2 grid of points on the source; where they disagree
+    (penumbra), to a finer grid instead.
+    """
+    e = np.zeros(len(points_m))
+    front = (points_m - src.polygon_m[0]) @ src.normal > 0  # only the front face emits
+    idx = np.flatnonzero(front)
+    if len(idx) == 0:
+        return e
+    f = contour_form_factor(points_m[idx], normals[idx], src.polygon_m[None, :, :])
+    e[idx] = np.pi * src.luminance_cd_m2 * f
+    on = idx[f > 0]
+    for per_side in (AREA_VISIBILITY_COARSE, AREA_VISIBILITY_FINE):
+        if len(on) == 0:
+            break
+        targets = src.grid_points_m(per_side)
         k = len(targets)
         origins = np.repeat(points_m[on] + offset_m * normals[on], k, axis=0)
         blocked = tracer.occluded(origins, np.tile(targets, (len(on), 1))).reshape(len(on), k)
-        e[on] *= 1.0 - blocked.mean(axis=1)
+        fraction = 1.0 - blocked.mean(axis=1)
+        partial = (fraction > 0) & (fraction < 1)
+        e[on[~partial]] *= fraction[~partial]
+        if per_side == AREA_VISIBILITY_FINE:
+            e[on[partial]] *= fraction[partial]
+        on = on[partial]
     return e
 
 

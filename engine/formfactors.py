@@ -158,20 +158,22 @@ class PatchSampler:
         return pts
 
 
-def _count_pairs(
-    rows: np.ndarray, cols: np.ndarray, n_rows: int, n_cols: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct (row, col) pairs as flat keys row * n_cols + col, and how often each occurs."""
-    key = rows.astype(np.int64) * n_cols + cols
-    if len(key) == 0:
-        return key, key.copy()
-    if n_rows * n_cols <= 8 * len(key):
-        c = np.bincount(key, minlength=n_rows * n_cols)
-        uk = np.flatnonzero(c)
-        return uk, c[uk]
+def _row_block(seen: np.ndarray, k: int, rays: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One chunk's hits as a CSR block: (entries per row (k,), columns, counts).
+
+    seen : (k * rays,) patch hit by each ray (emitter-major), negative for no patch.
+    """
+    ok = np.flatnonzero(seen >= 0)
+    dtype = np.int32 if k * n < 2**31 else np.int64
+    key = (ok // rays).astype(dtype) * dtype(n) + seen[ok].astype(dtype)
     key.sort()
+    if len(key) == 0:
+        return np.zeros(k, dtype=np.int64), key.astype(np.int32), np.zeros(0, dtype=np.int64)
     starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
-    return key[starts], np.diff(np.append(starts, len(key)))
+    uk = key[starts]
+    counts = np.diff(np.append(starts, len(key)))
+    per_row = np.bincount(uk // n, minlength=k)
+    return per_row, (uk % n).astype(np.int32), counts
 
 
 def count_hits(
@@ -188,16 +190,22 @@ def count_hits(
 
     ``make_rays(index (k,)) -> (origins (k * rays, 3), directions (k * rays, 3))``, float32,
     emitter-major. Chunks of emitters are generated, traced and counted on the tracer's
-    threads (numpy and Embree both release the GIL).
+    threads (numpy and Embree both release the GIL); each chunk comes back as a finished
+    block of CSR rows.
 
     returns (counts / rays as (n_emitters, n_patches) CSR, escape fraction (n_emitters,),
     back-face fraction (n_emitters,))
     """
     n = patches.n_patches
+    t = len(patches.triangles)
     chunk = chunk or max(1, (1 << 16) // rays)
-    front_normal = patches.normal[patches.triangle_front_patch].astype(np.float32)
-    front = patches.triangle_front_patch
-    back_patch = patches.triangle_back_patch
+    # per triangle (and a sentinel row t for a miss): front normal, and the patch seen
+    # from the front / back side (-2: the black back of a one-sided surface; -1: a miss)
+    normal = np.zeros((t + 1, 3), dtype=np.float32)
+    normal[:t] = patches.normal[patches.triangle_front_patch]
+    side = np.full((t + 1, 2), -1, dtype=np.int32)
+    side[:t, 0] = patches.triangle_front_patch
+    side[:t, 1] = np.where(patches.triangle_back_patch >= 0, patches.triangle_back_patch, -2)
     escape = np.zeros(n_emitters)
     back = np.zeros(n_emitters)
     done = [0]
@@ -206,31 +214,27 @@ def count_hits(
         k = b - a
         o, d = make_rays(np.arange(a, b))
         tri = tracer.intersect_serial(o, d)
-        hit = tri >= 0
-        t = np.where(hit, tri, 0)
-        f = front_normal[t]
-        from_front = d[:, 0] * f[:, 0] + d[:, 1] * f[:, 1] + d[:, 2] * f[:, 2] < 0
-        seen = np.where(from_front, front[t], back_patch[t])
-        seen[~hit] = -1
-        seen[hit & (seen < 0)] = -2
-        per_row = seen.reshape(k, rays)
-        escape[a:b] = (per_row == -1).sum(axis=1) / rays
-        back[a:b] = (per_row == -2).sum(axis=1) / rays
-        ok = seen >= 0
-        rows = np.repeat(np.arange(k, dtype=np.int64), rays)[ok]
-        uk, cnt = _count_pairs(rows, seen[ok], k, n)
+        tri[tri < 0] = t
+        f = normal[tri]
+        from_back = (d[:, 0] * f[:, 0] + d[:, 1] * f[:, 1] + d[:, 2] * f[:, 2]) >= 0
+        seen = side[tri, from_back.view(np.int8)]
+        per_ray = seen.reshape(k, rays)
+        escape[a:b] = np.count_nonzero(per_ray == -1, axis=1) / rays
+        back[a:b] = np.count_nonzero(per_ray == -2, axis=1) / rays
+        block = _row_block(seen, k, rays, n)
         done[0] += k
         if progress:
             progress(stage, min(1.0, done[0] / n_emitters))
-        return uk // n + a, uk % n, cnt
+        return block
 
     parts = tracer.map_chunks(work, n_emitters, chunk)
     if not parts:
         return sp.csr_matrix((n_emitters, n)), escape, back
-    rows = np.concatenate([p[0] for p in parts])
-    cols = np.concatenate([p[1] for p in parts])
-    cnt = np.concatenate([p[2] for p in parts])
-    m = sp.csr_matrix((cnt / rays, (rows, cols)), shape=(n_emitters, n))
+    indptr = np.concatenate([[0], np.cumsum(np.concatenate([p[0] for p in parts]))])
+    indices = np.concatenate([p[1] for p in parts])
+    data = np.concatenate([p[2] for p in parts]) / rays
+    m = sp.csr_matrix((data, indices, indptr), shape=(n_emitters, n))
+    m.has_sorted_indices = True
     return m, escape, back
 
 
@@ -259,19 +263,36 @@ def hemisphere_form_factors(
     return FormFactors(f, escape, back, n * r, "hemisphere")
 
 
+GAUSS_2 = np.array([0.5 - 0.5 / np.sqrt(3), 0.5 + 0.5 / np.sqrt(3)])  # 2-point Gauss–Legendre on [0, 1]
+
+
 def patch_quadrature(patches: PatchSet, rule=TRI_RULE_2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Quadrature points over every patch.
+    """Quadrature points over every patch: the 2 × 2 Gauss–Legendre rule (exact to degree
+    3) on parallelogram patches, ``rule`` on each triangle of the others.
 
     returns (points_m (q, 3), weights (q,) summing to 1 per patch, patch (q,))
     """
-    bary, w = rule
-    tri_idx = patches.patch_triangles
+    quad, corners = parallelogram_patches(patches)
     owner = np.repeat(np.arange(patches.n_patches), np.diff(patches.patch_triangle_ptr))
+    other = ~quad[owner]
+    bary, w = rule
+    tri_idx = patches.patch_triangles[other]
     v = patches.vertices_m[patches.triangles[tri_idx]]  # (m, 3, 3)
-    pts = np.einsum("qk,mkd->mqd", bary, v).reshape(-1, 3)
-    frac = patches.triangle_area_m2[tri_idx] / patches.area_m2[owner]
-    weights = (frac[:, None] * w[None, :]).ravel()
-    return pts, weights, np.repeat(owner, len(w))
+    tri_pts = np.einsum("qk,mkd->mqd", bary, v).reshape(-1, 3)
+    frac = patches.triangle_area_m2[tri_idx] / patches.area_m2[owner[other]]
+    tri_w = (frac[:, None] * w[None, :]).ravel()
+    q = np.flatnonzero(quad)
+    su, sv = np.meshgrid(GAUSS_2, GAUSS_2)
+    c = corners[q]
+    quad_pts = (
+        c[:, None, 0]
+        + su.reshape(1, -1, 1) * (c[:, None, 1] - c[:, None, 0])
+        + sv.reshape(1, -1, 1) * (c[:, None, 2] - c[:, None, 0])
+    ).reshape(-1, 3)
+    pts = np.concatenate([quad_pts, tri_pts])
+    weights = np.concatenate([np.full(4 * len(q), 0.25), tri_w])
+    patch = np.concatenate([np.repeat(q, 4), np.repeat(owner[other], len(w))])
+    return pts, weights, patch
 
 
 def exact_form_factors(

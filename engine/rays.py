@@ -63,14 +63,14 @@ class RayTracer:
             return list(pool.map(lambda ab: fn(*ab), bounds))
 
     def intersect_serial(self, origins_m: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """Closest-hit triangle (m,) int64, -1 for a miss, traced on the calling thread."""
+        """Closest-hit triangle (m,) int32, -1 for a miss, traced on the calling thread."""
         n = len(origins_m)
         self.rays_cast += n
         if n == 0 or self.n_triangles == 0:
-            return np.full(n, -1, dtype=np.int64)
+            return np.full(n, -1, dtype=np.int32)
         o = np.ascontiguousarray(origins_m, dtype=np.float32)
         d = np.ascontiguousarray(directions, dtype=np.float32)
-        return self._scene.run(o, d).astype(np.int64)
+        return np.asarray(self._scene.run(o, d), dtype=np.int32)
 
     def intersect(self, origins_m: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest hit of each ray.

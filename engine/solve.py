@@ -54,15 +54,24 @@ def _stop(solver: str, it: int, res: float, tol: float, max_it: int) -> None:
 
 
 def jacobi(a: sp.csr_matrix, b: np.ndarray, tol: float, max_it: int) -> SolveResult:
+    """Jacobi sweeps with one sparse product each: the residual b − A x_k equals
+    D (x_{k+1} − x_k), so it comes from the step itself."""
     d = a.diagonal()
     off = (a - sp.diags(d)).tocsr()
+    nb = np.linalg.norm(b)
+    if nb == 0:
+        return SolveResult(np.zeros_like(b), 0, 0.0, "jacobi")
     x = b / d
-    res = relative_residual(a, b, x)
     it = 0
-    while res > tol and it < max_it:
-        x = (b - off @ x) / d
+    res = np.inf
+    while it < max_it:
+        x_new = (b - off @ x) / d
         it += 1
-        res = relative_residual(a, b, x)
+        res = float(np.linalg.norm(d * (x_new - x)) / nb)  # residual of x
+        x = x_new
+        if res <= tol:
+            break
+    res = relative_residual(a, b, x)
     _stop("jacobi", it, res, tol, max_it)
     return SolveResult(x, it, res, "jacobi")
 
