@@ -166,6 +166,10 @@ def _row_block(seen: np.ndarray, k: int, rays: int, n: int) -> tuple[np.ndarray,
     ok = np.flatnonzero(seen >= 0)
     dtype = np.int32 if k * n < 2**31 else np.int64
     key = (ok // rays).astype(dtype) * dtype(n) + seen[ok].astype(dtype)
+    if k * n <= 4 * len(key):  # few patches: counting beats sorting
+        c = np.bincount(key, minlength=k * n)
+        uk = np.flatnonzero(c)
+        return np.bincount(uk // n, minlength=k), (uk % n).astype(np.int32), c[uk]
     key.sort()
     if len(key) == 0:
         return np.zeros(k, dtype=np.int64), key.astype(np.int32), np.zeros(0, dtype=np.int64)
