@@ -30,6 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from .contour import contour_form_factor
 from .geometry import plane_frame, polygon_2d
@@ -45,36 +46,46 @@ OPEN_SKY_RAYS_PATCH = 64
 INFLOW_RAYS = 1024
 
 
+OPENING_CELL_MIN_M = 0.25  # opening cells are no smaller than this, whatever the patch size
+
+
 @dataclass(frozen=True)
 class DaylightScene:
-    """The geometry daylight is traced against: the patches' triangles plus hole cells.
+    """What daylight is traced against: the patches' triangles plus the holes (as fully
+    clear panes), and every opening split into cells.
+
+    An *opening* is one side of a transmitting element (aperture or surface) or a hole;
+    its cells are a grid, no finer than OPENING_CELL_MIN_M, aligned with its vertices.
 
     tracer : RayTracer over all triangles (patch triangles first, then hole triangles)
     tri_normal : (t, 3) front normal of each triangle
     tri_tau : (t,) transmittance at normal incidence (1 for holes, 0 for opaque)
     tri_model : (t,) transmission model per triangle ("constant" / "fresnel_glass")
-    tri_front_cell, tri_back_cell : (t,) opening cell on each side, -1 if none
-    cell_triangles_m : (c_t, 3, 3) triangles of the cells, wound to face into the room
-    cell_of_triangle : (c_t,) cell of each
-    cell_centroid_m : (k, 3), cell_area_m2 : (k,), cell_normal : (k, 3)
-    cell_element : (k,) name of the aperture, surface or hole each cell belongs to
-    cell_tau : (k,) τ at normal incidence of each cell's pane (1 for holes); cell_model (k,)
+    tri_front_opening, tri_back_opening : (t,) opening entered when a ray crosses the
+        triangle against its front (back) normal, -1 if none
+    cell_polygons_m : (m, 4, 3) convex pieces of the cells, facing into the room, padded by
+        repeating the last vertex; cell_of_polygon : (m,)
+    cell_centroid_m (k, 3), cell_area_m2 (k,), cell_normal (k, 3), cell_opening (k,)
+    opening_name, opening_tau, opening_model : per opening
+    patch_cell : (n,) the cell holding each glazed patch's centroid, -1 for other patches
     """
 
     tracer: RayTracer
     tri_normal: np.ndarray
     tri_tau: np.ndarray
     tri_model: np.ndarray
-    tri_front_cell: np.ndarray
-    tri_back_cell: np.ndarray
-    cell_triangles_m: np.ndarray
-    cell_of_triangle: np.ndarray
+    tri_front_opening: np.ndarray
+    tri_back_opening: np.ndarray
+    cell_polygons_m: np.ndarray
+    cell_of_polygon: np.ndarray
     cell_centroid_m: np.ndarray
     cell_area_m2: np.ndarray
     cell_normal: np.ndarray
-    cell_element: tuple
-    cell_tau: np.ndarray
-    cell_model: np.ndarray
+    cell_opening: np.ndarray
+    opening_name: tuple
+    opening_tau: np.ndarray
+    opening_model: np.ndarray
+    patch_cell: np.ndarray
     offset_m: float
 
     @property
@@ -82,140 +93,133 @@ class DaylightScene:
         return len(self.cell_area_m2)
 
 
-def hole_cells(scene: Scene, size_m: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """Holes split into cells: (name, triangles (m, 3, 3) facing as the parent, cell ids (m,))."""
-    out = []
-    for s in scene.surfaces:
-        parent = plane_frame(np.asarray(s.vertices, dtype=float))
-        for k, h in enumerate(s.holes):
-            v = np.asarray(h.vertices, dtype=float)
-            poly = polygon_2d(parent, v)
-            pieces = grid_pieces(poly, parent.to_2d(v), size_m)
-            tris, ids = [], []
-            for c, piece in enumerate(pieces):
-                xy, tri = _triangulate(piece)
-                a = xy[tri]
-                e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
-                signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-                tri = np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)[np.abs(signed) > 0]
-                tris.append(parent.to_3d(xy)[tri])
-                ids.append(np.full(len(tri), c))
-            if tris:
-                out.append((h.name or f"{s.name} hole {k + 1}", np.concatenate(tris), np.concatenate(ids)))
-    return out
+def _ccw_triangles(xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Triangles wound counter-clockwise in the plane frame, degenerate ones dropped."""
+    a = xy[tri]
+    e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
+    signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)[np.abs(signed) > 0]
+
+
+def _pieces_3d(frame, pieces) -> tuple[list[np.ndarray], list[int]]:
+    """Convex 4-vertex polygons (triangles padded) for 2-D pieces, and the piece of each."""
+    polys, owner = [], []
+    for c, piece in enumerate(pieces):
+        xy, tri = _triangulate(piece)
+        tri = _ccw_triangles(xy, tri)
+        p3 = frame.to_3d(xy)
+        if len(tri) == 2 and len(xy) == 4 and tri[1, 0] == tri[0, 0] and tri[1, 1] == tri[0, 2]:
+            polys.append(p3[[tri[0, 0], tri[0, 1], tri[0, 2], tri[1, 2]]])
+            owner.append(c)
+        else:
+            for t in tri:
+                polys.append(p3[[t[0], t[1], t[2], t[2]]])
+                owner.append(c)
+    return polys, owner
 
 
 def daylight_scene(scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_m: float) -> DaylightScene:
-    """Openings as cells, and a tracer that also sees hole cells (as fully clear panes)."""
+    """Openings (transmitting elements and holes) split into cells, and their tracer."""
+    cell_m = max(size_m, OPENING_CELL_MIN_M)
     models = np.array([scene.materials[e.material].transmission_model for e in patches.elements])
-    patch_model = models[patches.element]
     t = len(patches.triangles)
-    tri_normal = patches.normal[patches.triangle_front_patch]
-    tri_tau = tau_patch[patches.triangle_front_patch]
-    tri_model = patch_model[patches.triangle_front_patch]
-    # transmitting patches are cells; cell id = rank among transmitting patches
-    transmitting = np.flatnonzero(tau_patch > 0)
-    cell_of_patch = np.full(patches.n_patches, -1)
-    cell_of_patch[transmitting] = np.arange(len(transmitting))
-    tri_front_cell = cell_of_patch[patches.triangle_front_patch]
-    back = patches.triangle_back_patch
-    tri_back_cell = np.where(back >= 0, cell_of_patch[np.maximum(back, 0)], -1)
+    tri_normal = [patches.normal[patches.triangle_front_patch]]
+    tri_tau = [tau_patch[patches.triangle_front_patch]]
+    tri_model = [models[patches.element][patches.triangle_front_patch]]
+    tri_front = np.full(t, -1)
+    tri_back = np.full(t, -1)
+    names, taus, kinds = [], [], []
+    polys, poly_cell, centroid, area, normal, cell_opening = [], [], [], [], [], []
+    patch_cell = np.full(patches.n_patches, -1)
+    tri_element = patches.element[patches.triangle_front_patch]
 
-    entry = np.repeat(np.arange(patches.n_patches), np.diff(patches.patch_triangle_ptr))
-    in_cell = cell_of_patch[entry] >= 0
-    tri_idx = patches.patch_triangles[in_cell]
-    cell_tris = patches.vertices_m[patches.triangles[tri_idx]]
-    back_side = patches.side[entry[in_cell]] < 0
-    cell_tris[back_side] = cell_tris[back_side][:, ::-1]
-    cell_of_tri = cell_of_patch[entry[in_cell]]
-    centroid = patches.centroid_m[transmitting]
-    area = patches.area_m2[transmitting]
-    normal = patches.normal[transmitting]
-    names = [patches.elements[e].name for e in patches.element[transmitting]]
-    cell_tau = [tau_patch[transmitting]]
-    cell_model = [patch_model[transmitting]]
+    def add_opening(name, tau, model, frame, poly2d, coords, flip=False):
+        o = len(names)
+        names.append(name)
+        taus.append(tau)
+        kinds.append(model)
+        pieces = grid_pieces(poly2d, coords, cell_m)
+        p3, owner = _pieces_3d(frame, pieces)
+        base = len(area)
+        for poly, c in zip(p3, owner, strict=True):
+            polys.append(poly[::-1] if flip else poly)
+            poly_cell.append(base + c)
+        for piece in pieces:
+            centroid.append(frame.to_3d(np.array([[piece.centroid.x, piece.centroid.y]]))[0])
+            area.append(piece.area)
+            normal.append(-frame.normal if flip else frame.normal)
+            cell_opening.append(o)
+        return o, base, pieces
+
+    for k, e in enumerate(patches.elements):
+        mat = scene.materials[e.material]
+        if mat.transmittance <= 0:
+            continue
+        surf = scene.surfaces[e.surface_index]
+        if e.kind == "aperture":
+            outer = np.asarray(next(a.vertices for a in surf.apertures if a.name == e.name), dtype=float)
+            cut = []
+        else:
+            outer = np.asarray(surf.vertices, dtype=float)
+            cut = [np.asarray(c.vertices, dtype=float) for c in (*surf.apertures, *surf.holes)]
+        poly2d = polygon_2d(e.frame, outer, cut)
+        coords = np.concatenate([e.frame.to_2d(outer)] + [e.frame.to_2d(c) for c in cut])
+        mine = tri_element == k
+        o, base, pieces = add_opening(
+            e.name, mat.transmittance, mat.transmission_model, e.frame, poly2d, coords
+        )
+        tri_front[mine] = o
+        front_patches = np.flatnonzero((patches.element == k) & (patches.side > 0))
+        pts = shapely.points(e.frame.to_2d(patches.centroid_m[front_patches]))
+        patch_cell[front_patches] = base + shapely.STRtree(pieces).query_nearest(pts)[1]
+        if e.two_sided:
+            o2, _, _ = add_opening(
+                e.name, mat.transmittance, mat.transmission_model, e.frame, poly2d, coords, flip=True
+            )
+            tri_back[mine] = o2
 
     vertices = [patches.vertices_m]
     triangles = [patches.triangles]
     n_v = len(patches.vertices_m)
-    extra_normal, extra_cell = [], []
-    k = len(transmitting)
-    cell_tris_all, cell_of_tri_all = [cell_tris], [cell_of_tri]
-    cent_all, area_all, normal_all = [centroid], [area], [normal]
-    for name, tris, ids in hole_cells(scene, size_m):
-        m = len(tris)
-        vertices.append(tris.reshape(-1, 3))
-        triangles.append(n_v + np.arange(3 * m).reshape(m, 3))
-        n_v += 3 * m
-        nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-        tri_area = 0.5 * np.linalg.norm(nrm, axis=1)
-        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-        extra_normal.append(nrm)
-        extra_cell.append(ids + k)
-        n_cells = ids.max() + 1
-        cell_tris_all.append(tris)
-        cell_of_tri_all.append(ids + k)
-        a_c = np.bincount(ids, weights=tri_area, minlength=n_cells)
-        cen = np.stack(
-            [
-                np.bincount(ids, weights=tri_area * tris.mean(axis=1)[:, d], minlength=n_cells)
-                for d in range(3)
-            ],
-            axis=1,
-        )
-        cent_all.append(cen / a_c[:, None])
-        area_all.append(a_c)
-        normal_all.append(nrm[np.searchsorted(ids, np.arange(n_cells))])
-        names += [name] * n_cells
-        cell_tau.append(np.ones(n_cells))
-        cell_model.append(np.full(n_cells, "constant"))
-        k += n_cells
-    if extra_cell:
-        en, ec = np.concatenate(extra_normal), np.concatenate(extra_cell)
-        tri_normal = np.concatenate([tri_normal, en])
-        tri_tau = np.concatenate([tri_tau, np.ones(len(ec))])
-        tri_model = np.concatenate([tri_model, np.full(len(ec), "constant")])
-        tri_front_cell = np.concatenate([tri_front_cell, ec])
-        tri_back_cell = np.concatenate([tri_back_cell, np.full(len(ec), -1)])
-    tracer = RayTracer(np.concatenate(vertices), np.concatenate(triangles))
-    assert len(tri_normal) == tracer.n_triangles >= t
+    fronts, backs = [tri_front], [tri_back]
+    for s in scene.surfaces:
+        frame = plane_frame(np.asarray(s.vertices, dtype=float))
+        for j, h in enumerate(s.holes):
+            v = np.asarray(h.vertices, dtype=float)
+            poly2d = polygon_2d(frame, v)
+            o, _, _ = add_opening(
+                h.name or f"{s.name} hole {j + 1}", 1.0, "constant", frame, poly2d, frame.to_2d(v)
+            )
+            xy, tri = _triangulate(poly2d)
+            tri = _ccw_triangles(xy, tri)
+            vertices.append(frame.to_3d(xy))
+            triangles.append(tri + n_v)
+            n_v += len(xy)
+            tri_normal.append(np.tile(frame.normal, (len(tri), 1)))
+            tri_tau.append(np.ones(len(tri)))
+            tri_model.append(np.full(len(tri), "constant"))
+            fronts.append(np.full(len(tri), o))
+            backs.append(np.full(len(tri), -1))
+
     return DaylightScene(
-        tracer=tracer,
-        tri_normal=tri_normal,
-        tri_tau=tri_tau,
-        tri_model=tri_model,
-        tri_front_cell=tri_front_cell,
-        tri_back_cell=tri_back_cell,
-        cell_triangles_m=np.concatenate(cell_tris_all) if k else np.zeros((0, 3, 3)),
-        cell_of_triangle=np.concatenate(cell_of_tri_all).astype(np.int64) if k else np.zeros(0, np.int64),
-        cell_centroid_m=np.concatenate(cent_all) if k else np.zeros((0, 3)),
-        cell_area_m2=np.concatenate(area_all) if k else np.zeros(0),
-        cell_normal=np.concatenate(normal_all) if k else np.zeros((0, 3)),
-        cell_element=tuple(names),
-        cell_tau=np.concatenate(cell_tau),
-        cell_model=np.concatenate(cell_model).astype(str),
+        tracer=RayTracer(np.concatenate(vertices), np.concatenate(triangles)),
+        tri_normal=np.concatenate(tri_normal),
+        tri_tau=np.concatenate(tri_tau),
+        tri_model=np.concatenate(tri_model).astype(str),
+        tri_front_opening=np.concatenate(fronts),
+        tri_back_opening=np.concatenate(backs),
+        cell_polygons_m=np.asarray(polys, dtype=float).reshape(-1, 4, 3),
+        cell_of_polygon=np.asarray(poly_cell, dtype=np.int64),
+        cell_centroid_m=np.asarray(centroid, dtype=float).reshape(-1, 3),
+        cell_area_m2=np.asarray(area, dtype=float),
+        cell_normal=np.asarray(normal, dtype=float).reshape(-1, 3),
+        cell_opening=np.asarray(cell_opening, dtype=np.int64),
+        opening_name=tuple(names),
+        opening_tau=np.asarray(taus, dtype=float),
+        opening_model=np.asarray(kinds, dtype=str),
+        patch_cell=patch_cell,
         offset_m=ray_offset_m(patches.diagonal_m),
     )
-
-
-def cell_polygons(triangles_m: np.ndarray, cell: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge each cell's pair of triangles (a, b, c) + (a, c, d) into the quad (a, b, c, d).
-
-    Fewer, larger polygons make the contour integral cheaper (the shared diagonal cancels).
-    returns (polygons (m, 4, 3), padded by repeating the last vertex; cell (m,))
-    """
-    order = np.argsort(cell, kind="stable")
-    tri, cid = triangles_m[order], cell[order]
-    counts = np.bincount(cid, minlength=cid.max() + 1 if len(cid) else 0)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
-    pair = counts == 2
-    t0, t1 = tri[first[pair]], tri[first[pair] + 1]
-    merge = np.all(np.isclose(t0[:, 0], t1[:, 0]), axis=1) & np.all(np.isclose(t0[:, 2], t1[:, 1]), axis=1)
-    merged_cells = np.flatnonzero(pair)[merge]
-    quads = np.concatenate([t0[merge], t1[merge][:, 2:3]], axis=1)
-    keep = ~np.isin(cid, merged_cells)
-    rest = np.concatenate([tri[keep], tri[keep][:, 2:3]], axis=1)
-    return np.concatenate([quads, rest]), np.concatenate([merged_cells, cid[keep]])
 
 
 def trace_transmission(
@@ -224,7 +228,7 @@ def trace_transmission(
     """Follow rays through glazing and holes until they leave the scene.
 
     returns (τ (m,): product of transmittances, 0 if an opaque surface blocks the ray;
-    first_cell (m,): the first opening cell crossed against its front normal, -1 if none)
+    first (m,): the first opening crossed against its front normal, -1 if none)
     """
     m = len(origins_m)
     factor = np.ones(m)
@@ -248,8 +252,8 @@ def trace_transmission(
             break
         cos = np.einsum("ij,ij->i", d[idx], ds.tri_normal[t])
         against = cos < 0
-        cell = np.where(against, ds.tri_front_cell[t], ds.tri_back_cell[t])
-        unset = (first[idx] < 0) & against
+        cell = np.where(against, ds.tri_front_opening[t], ds.tri_back_opening[t])
+        unset = (first[idx] < 0) & (cell >= 0)
         first[idx[unset]] = cell[unset]
         tau = np.ones(len(idx))
         for model in np.unique(ds.tri_model[t]):
@@ -271,7 +275,7 @@ def through_openings_lx(
     out = np.zeros(m)
     if ds.n_cells == 0 or m == 0:
         return out
-    tris, ct = cell_polygons(ds.cell_triangles_m, ds.cell_of_triangle)
+    tris, ct = ds.cell_polygons_m, ds.cell_of_polygon
     for a in range(0, m, block):
         p = points_m[a : a + block]
         n = normals[a : a + block]
@@ -284,7 +288,7 @@ def through_openings_lx(
         v = ds.cell_centroid_m[c] - origin
         w = v / np.linalg.norm(v, axis=1, keepdims=True)
         tau, first = trace_transmission(ds, origin, w)
-        ok = first == c
+        ok = first == ds.cell_opening[c]
         lum = sky.luminance_with_ground_cd_m2(w)
         contrib = np.pi * ff[r[ok], c[ok]] * tau[ok] * lum[ok]
         out[a : a + len(p)] += np.bincount(r[ok], weights=contrib, minlength=len(p))
@@ -396,7 +400,8 @@ def direct_daylight(
 def per_opening_lm(ds: DaylightScene, cell_flux_lm: np.ndarray) -> dict[str, float]:
     """Cell fluxes [lm] summed per opening (aperture, transmitting surface or hole)."""
     out: dict[str, float] = {}
-    for name, f in zip(ds.cell_element, cell_flux_lm, strict=True):
+    for o, f in zip(ds.cell_opening, cell_flux_lm, strict=True):
+        name = ds.opening_name[o]
         out[name] = out.get(name, 0.0) + float(f)
     return out
 
@@ -441,8 +446,9 @@ def opening_inflow_lm(
 def _cell_transmittance(ds: DaylightScene, cells: np.ndarray, cos: np.ndarray) -> np.ndarray:
     """τ of each cell's own pane at the given incidence cosines (1 for holes)."""
     out = np.ones(len(cells))
-    models = ds.cell_model[cells]
+    opening = ds.cell_opening[cells]
+    models = ds.opening_model[opening]
     for mdl in np.unique(models):
         sel = models == mdl
-        out[sel] = transmittance(ds.cell_tau[cells[sel]], cos[sel], str(mdl))
+        out[sel] = transmittance(ds.opening_tau[opening[sel]], cos[sel], str(mdl))
     return out

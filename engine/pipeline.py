@@ -370,8 +370,9 @@ def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_
     # glazing seen from inside looks as bright as the light it lets in: its diffuse
     # equivalent exitance, for pictures
     transmitted = np.zeros(n)
-    glazed = np.flatnonzero(tau > 0)
-    transmitted[glazed] = cell_flux[: len(glazed)] / patches.area_m2[glazed]
+    glazed = np.flatnonzero(ds.patch_cell >= 0)
+    cells = ds.patch_cell[glazed]
+    transmitted[glazed] = cell_flux[cells] / ds.cell_area_m2[cells]
     return Daylight(sky, total, not_via, on_sensors, per_opening_lm(ds, cell_flux), transmitted)
 
 
