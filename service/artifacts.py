@@ -30,6 +30,9 @@ MEDIA_TYPES = {
     ".tif": "image/tiff",
     ".tiff": "image/tiff",
     ".txt": "text/plain",
+    ".glb": "model/gltf-binary",
+    ".gltf": "model/gltf+json",
+    ".vtp": "application/vnd.vtk.vtp+xml",
 }
 
 
