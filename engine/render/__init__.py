@@ -9,6 +9,11 @@
 - ``map-<sensor>.png`` for each grid sensor set (illuminance [lx] or daylight factor [%]);
 - ``room.vtp`` (ParaView) and ``room.glb`` (web viewers).
 
+Pictures show the *apparent* luminance (``Solution.apparent_luminance_cd_m2``): glazing
+shows the daylight it lets in, so windows are bright, not the dark of their reflection.
+File names are unique: a name whose slug is taken (a scene view called "Interior" and
+the automatic interior view, two sensor sets "df grid" and "df-grid") gets "-2", "-3".
+
 Nothing is written when ``render.enabled`` is false.
 """
 
@@ -20,16 +25,17 @@ from pathlib import Path
 from .cameras import Camera, cameras_for, ceiling_elements
 from .export import write_glb, write_vtp
 from .maps import illuminance_map, save_map
-from .room import render_room, room_polydata
-from .tonemap import log_average_cd_m2
+from .room import RoomFields, render_room, room_fields, room_polydata, tone_map_log_average_cd_m2
 
 __all__ = [
     "Camera",
+    "RoomFields",
     "cameras_for",
     "ceiling_elements",
     "illuminance_map",
     "render_room",
     "render_solution",
+    "room_fields",
     "room_polydata",
     "slug",
 ]
@@ -41,10 +47,30 @@ def slug(name: str) -> str:
     return s or "unnamed"
 
 
+def unique_stem(stem: str, taken: set[str]) -> str:
+    """``stem``, or ``stem-2``, ``stem-3``... the first not in ``taken``; adds it there."""
+    name, k = stem, 1
+    while name in taken:
+        k += 1
+        name = f"{stem}-{k}"
+    taken.add(name)
+    return name
+
+
+MIN_MAP_SIZE_PX = (480, 360)
+
+
+def map_size_px(size_px: tuple[int, int]) -> tuple[int, int]:
+    """A map's size [px]: the views' size, but no smaller than ``MIN_MAP_SIZE_PX`` (the
+    title, labels and colour bar need the room)."""
+    return (max(size_px[0], MIN_MAP_SIZE_PX[0]), max(size_px[1], MIN_MAP_SIZE_PX[1]))
+
+
 def render_solution(solution, out_dir: Path, *, size_px: tuple[int, int] = (1200, 800)) -> list[Path]:
     """Write every picture and export of ``solution`` into ``out_dir``; return the paths.
 
-    size_px : (width, height) of the automatic views [px]; scene views carry their own.
+    size_px : (width, height) of the automatic views and the maps [px]; scene views
+        carry their own.
     """
     scene, patches = solution.scene, solution.patches
     if not scene.render.enabled:
@@ -52,20 +78,21 @@ def render_solution(solution, out_dir: Path, *, size_px: tuple[int, int] = (1200
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    fields = (solution.luminance_cd_m2, solution.irradiance_lx, solution.exitance_lm_m2)
+    taken: set[str] = {"room"}
+    fields = room_fields(solution)
+    styles = list(dict.fromkeys(scene.render.styles))
     for cam in cameras_for(scene, patches, size_px):
-        for style in scene.render.styles:
-            path = out_dir / f"view-{slug(cam.name)}-{slug(style)}.png"
-            plotter = render_room(scene, patches, *fields, cam, style, path)
-            plotter.close()
+        stem = unique_stem(f"view-{slug(cam.name)}", taken)
+        for style in styles:
+            path = out_dir / f"{stem}-{slug(style)}.png"
+            render_room(scene, patches, fields, cam, style, path).close()
             written.append(path)
     for sensor in solution.sensors:
         if sensor.grid is None:
             continue
-        m = illuminance_map(sensor, scene)
-        written.append(save_map(m, out_dir / f"map-{slug(sensor.name)}.png"))
-    pd = room_polydata(patches, *fields)
+        m = illuminance_map(sensor, scene, size_px=map_size_px(size_px))
+        written.append(save_map(m, out_dir / f"{unique_stem(f'map-{slug(sensor.name)}', taken)}.png"))
+    pd = room_polydata(patches, fields)
     written.append(write_vtp(pd, out_dir / "room.vtp"))
-    log_avg = log_average_cd_m2(solution.luminance_cd_m2, patches.area_m2)
-    written.append(write_glb(pd, log_avg, out_dir / "room.glb"))
+    written.append(write_glb(pd, tone_map_log_average_cd_m2(patches, fields), out_dir / "room.glb"))
     return written

@@ -4,8 +4,8 @@ Automatic views (``render.auto_views``):
 
 - ``interior``: eye level (1.6 m above the floor, at most 60 % of the room height), from
   just inside the bounds opposite the main window (the largest aperture), looking at the
-  window's centre; a room without apertures looks at the luminaires' centroid from a
-  corner instead, and a room with neither at the room's centre.
+  window's centre; a room without apertures looks level (at eye height) from a corner
+  toward the luminaires' centroid in plan, and a room with neither toward its centre.
 - ``axonometric``: parallel projection from outside and above (35° elevation, 35° off the
   window's axis), looking toward the main window wall. Walls between camera and room are
   seen from their back and culled: the cut-away shows the room's inside.
@@ -125,6 +125,9 @@ def interior_camera(scene: Scene, patches: PatchSet, width_px: int, height_px: i
             target = centre.copy()
         corner = lo + 0.08 * (hi - lo)
         position = np.array([corner[0], corner[1], eye_z])
+        if np.linalg.norm(target[:2] - position[:2]) < 0.1 * patches.diagonal_m:
+            target = centre.copy()  # luminaires right above the corner: look across the room
+        target[2] = eye_z
     return Camera(
         name="interior",
         position_m=tuple(map(float, position)),

@@ -1,12 +1,14 @@
 """3-D exports of the solution: VTK PolyData for ParaView, binary glTF for web viewers.
 
 ``.vtp``: the room mesh of ``room.room_polydata`` (welded per element side), with
-``luminance_cd_m2`` [cd/m²], ``irradiance_lx`` [lx] and ``exitance_lm_m2`` [lm/m²] as
-point data (area-weighted vertex values) and as cell data (the patch values), plus cell
-arrays ``patch`` and ``element``. Coordinates in metres, z up, as in the scene.
+``luminance_cd_m2`` (reflected, B/π) and ``apparent_luminance_cd_m2`` (what is seen:
+glazing adds the daylight it lets in) [cd/m²], ``irradiance_lx`` [lx] and
+``exitance_lm_m2`` [lm/m²] as point data (area-weighted vertex values) and as cell data
+(the patch values), plus cell arrays ``patch`` and ``element``. Coordinates in metres,
+z up, as in the scene.
 
 ``.glb``: the same triangles with vertex colours: the tone-mapped grey of the "natural"
-style, stored *linear* (glTF's COLOR_0 is linear; viewers apply the sRGB encoding). glTF is
+style (of the apparent luminance), stored *linear* (glTF's COLOR_0 is linear; viewers apply the sRGB encoding). glTF is
 y-up, so the scene's (x, y, z) is written as (x, z, -y); ``GLTF_FROM_SCENE`` is that
 rotation.
 """
@@ -19,6 +21,7 @@ import numpy as np
 import pyvista as pv
 import trimesh
 
+from .room import DISPLAYED
 from .tonemap import reinhard
 
 GLTF_FROM_SCENE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
@@ -33,7 +36,7 @@ def write_vtp(pd: pv.PolyData, path: Path) -> Path:
 
 def vertex_colours_linear_u8(pd: pv.PolyData, log_average: float) -> np.ndarray:
     """(w, 4) uint8 RGBA: linear tone-mapped grey per point, opaque."""
-    g = np.round(255.0 * reinhard(pd.point_data["luminance_cd_m2"], log_average)).astype(np.uint8)
+    g = np.round(255.0 * reinhard(pd.point_data[DISPLAYED], log_average)).astype(np.uint8)
     return np.column_stack([g, g, g, np.full_like(g, 255)])
 
 

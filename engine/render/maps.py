@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colorbar import Colorbar
@@ -29,6 +30,13 @@ from ..scene import Scene
 from .tonemap import colour_range
 
 WINDOW_COLOUR = "#1f77b4"
+DF_LEVELS_PCT = (0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0, 50.0)
+"""Iso-DF contour levels [%]: the usual design thresholds (BS 8206-2 / BRE: 1 %, 2 %
+average "adequately daylit", 5 % "well daylit"; EN 17037 targets around 2-3 %), so a
+side-lit room's steep fall-off shows where the room crosses them."""
+MAP_SIZE_PX = (1125, 900)
+MIN_MAP_WIDTH_IN = 5.4
+"""Narrowest map [in] (room for a two-line title in 10 pt), unless size_px is narrower."""
 
 
 @dataclass(frozen=True)
@@ -111,9 +119,14 @@ def grid_array(values: np.ndarray, ij: np.ndarray, shape: tuple[int, int]) -> np
     return np.ma.masked_invalid(z)
 
 
-def contour_levels(lo: float, hi: float, scale: str, n: int = 8) -> np.ndarray:
-    """'Nice' contour levels strictly inside (lo, hi)."""
-    if scale == "log":
+def contour_levels(
+    lo: float, hi: float, scale: str, n: int = 8, quantity: str = "illuminance_lx"
+) -> np.ndarray:
+    """Contour levels strictly inside (lo, hi): ``DF_LEVELS_PCT`` for a daylight factor,
+    'nice' round values (1-2-5 per decade on a log scale) for illuminance."""
+    if quantity == "daylight_factor_pct":
+        levels = np.asarray(DF_LEVELS_PCT)
+    elif scale == "log":
         levels = LogLocator(base=10, subs=(1.0, 2.0, 5.0)).tick_values(lo, hi)
     else:
         levels = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
@@ -148,9 +161,38 @@ def _outline_path(polys: list[np.ndarray]) -> MplPath:
     return MplPath(np.asarray(verts), codes)
 
 
-def draw_north_arrow(fig: Figure, north_deg: float) -> None:
-    """A north arrow in a small equal-aspect inset at the figure's top left."""
-    ax = fig.add_axes((0.01, 0.86, 0.09, 0.12))
+def map_figsize_in(extent_m: np.ndarray, size_px: tuple[int, int], dpi: int) -> tuple[float, float]:
+    """Figure size [in]: ``size_px`` tall, and as wide as the plot's aspect needs (plot,
+    labels, colour bar and north arrow), at most ``size_px`` wide.
+
+    extent_m : (2,) the plot's width and height [m]
+    """
+    w_in, h_in = size_px[0] / dpi, size_px[1] / dpi
+    plot_h_in = 0.72 * h_in
+    aspect = float(extent_m[0]) / max(float(extent_m[1]), 1e-9)
+    needed_in = plot_h_in * aspect + 2.7
+    return (min(w_in, max(needed_in, MIN_MAP_WIDTH_IN)), h_in)
+
+
+def north_arrow_rect(fig: Figure, ax: Axes, size_in: float = 0.75) -> tuple[float, float, float, float]:
+    """(left, bottom, width, height) in figure fractions for the north arrow: just left of
+    the plot's labels at its top when there is room, else the figure's top left corner.
+    Runs the figure's layout first, so the plot's position is final."""
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    w_in, h_in = fig.get_size_inches()
+    w, h = size_in / w_in, size_in / h_in
+    box = ax.get_tightbbox(fig.canvas.get_renderer()).transformed(fig.transFigure.inverted())
+    top = ax.get_position().y1
+    if box.x0 - w - 0.01 > 0:
+        return (box.x0 - w - 0.01, top - h, w, h)
+    return (0.005, 1.0 - h - 0.005, w, h)
+
+
+def draw_north_arrow(fig: Figure, ax_map: Axes, north_deg: float) -> None:
+    """A north arrow in a small equal-aspect inset beside the map (see north_arrow_rect)."""
+    ax = fig.add_axes(north_arrow_rect(fig, ax_map))
     ax.set_aspect("equal")
     ax.set_xlim(-1, 1)
     ax.set_ylim(-1, 1)
@@ -161,11 +203,15 @@ def draw_north_arrow(fig: Figure, north_deg: float) -> None:
     ax.text(*(0.95 * d), "N", ha="center", va="center", fontsize=11, fontweight="bold")
 
 
-def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
+def illuminance_map(
+    sensor, scene: Scene, dpi: int = 150, size_px: tuple[int, int] = MAP_SIZE_PX
+) -> IlluminanceMap:
     """Draw one grid sensor set: heatmap, isolines with labels, colour bar, outline, title.
 
-    sensor : a SensorResult with ``grid`` set; shows daylight factor [%] when
-    ``daylight_factor_pct`` is present, illuminance [lx] otherwise.
+    sensor : a SensorResult with ``grid`` set; shows daylight factor [%] with iso-DF
+    contours when ``daylight_factor_pct`` is present, illuminance [lx] with isolux
+    contours otherwise.
+    size_px : (width, height) of the saved picture [px] at ``dpi``
     """
     grid = sensor.grid
     if sensor.daylight_factor_pct is not None:
@@ -196,19 +242,22 @@ def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
     xc, yc = lattice_xy(a, b, c, np.arange(rows), np.arange(cols))
     z = grid_array(values, ij, (rows, cols))
 
-    fig = Figure(figsize=(7.5, 6.0), dpi=dpi, layout="constrained")
+    outlines = [outline_to_plot_xy(grid, o) for o in grid.outline_2d_m]
+    drawn = np.vstack([np.column_stack([xe.ravel(), ye.ravel()]), *outlines])
+    extent_m = np.ptp(drawn, axis=0)
+    fig = Figure(figsize=map_figsize_in(extent_m, size_px, dpi), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     ax: Axes = fig.add_subplot()
     mesh = ax.pcolormesh(xe, ye, z, cmap=scene.render.colormap, norm=norm, shading="flat")
-    outlines = [outline_to_plot_xy(grid, o) for o in grid.outline_2d_m]
     if outlines:
         clip = PathPatch(_outline_path(outlines), transform=ax.transData, facecolor="none", edgecolor="none")
         ax.add_patch(clip)
         mesh.set_clip_path(clip)
-    levels = contour_levels(lo, hi, scale)
+    levels = contour_levels(lo, hi, scale, quantity=quantity)
     if len(levels) and min(rows, cols) >= 2:
-        cs = ax.contour(xc, yc, z, levels=levels, colors="0.15", linewidths=0.9, norm=norm)
-        for text in ax.clabel(cs, fmt="%g", fontsize=8, inline=True):
+        cs = ax.contour(xc, yc, z, levels=levels, colors="white", linewidths=0.9, norm=norm)
+        cs.set_path_effects([patheffects.withStroke(linewidth=2.4, foreground="0.1")])
+        for text in ax.clabel(cs, fmt="%g", fontsize=8, inline=True, colors="0.1"):
             text.set_bbox({"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 0.5})
     for k, o in enumerate(outlines):
         closed = np.vstack([o, o[:1]])
@@ -223,7 +272,7 @@ def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
         ax.plot(seg[:, 0], seg[:, 1], color=WINDOW_COLOUR, lw=5, solid_capstyle="butt", label="window")
     if ax.get_legend_handles_labels()[0]:
         handles, labels = ax.get_legend_handles_labels()
-        ax.legend(handles[:1], labels[:1], loc="upper right", fontsize=8, framealpha=0.9)
+        fig.legend(handles[:1], labels[:1], loc="outside lower left", fontsize=8, frameon=False)
     cbar = fig.colorbar(mesh, ax=ax, label=label, shrink=0.9)
     ax.set_aspect("equal")
     horizontal = is_horizontal(grid.frame.normal)
@@ -231,16 +280,20 @@ def illuminance_map(sensor, scene: Scene, dpi: int = 150) -> IlluminanceMap:
     ax.set_ylabel("y [m]" if horizontal else "v [m]")
     ax.margins(0.04)
     stats = grid_stats(values)
-    fmt = "{:.3g}"
-    ax.set_title(
-        f"{sensor.name}: {label.split(' [')[0].lower()} [{unit}] on '{grid.surface}'\n"
-        f"mean {fmt.format(stats.mean)} {unit}, min {fmt.format(stats.min)} {unit}, "
-        f"uniformity min/mean {stats.uniformity:.2f}",
-        fontsize=10,
-    )
+    fig.suptitle(map_title(sensor.name, label, unit, grid.surface, stats), fontsize=10)
     if horizontal:
-        draw_north_arrow(fig, scene.north_deg)
+        draw_north_arrow(fig, ax, scene.north_deg)
     return IlluminanceMap(fig, cbar, quantity, unit, stats, np.asarray(levels))
+
+
+def map_title(name: str, label: str, unit: str, surface: str, stats: GridStats) -> str:
+    """Two lines: what is shown where; mean, minimum [unit] and uniformity U0 = min/mean."""
+    quantity = label.split(" [")[0].lower()
+    return (
+        f"{name}: {quantity} [{unit}] on '{surface}'\n"
+        f"mean {stats.mean:.3g} {unit}, min {stats.min:.3g} {unit}, "
+        f"uniformity U0 = min/mean {stats.uniformity:.2f}"
+    )
 
 
 def save_map(m: IlluminanceMap, path: Path) -> Path:

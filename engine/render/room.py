@@ -9,6 +9,7 @@ surfaces carry a reversed copy of each triangle (see ``mesh``), so both their fa
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,28 +29,71 @@ FONT_FILE = font_manager.findfont("DejaVu Sans")
 """VTK's built-in Arial draws '[' as '('; the maps' font (shipped with matplotlib) is used
 for every text in the renders instead, so "[cd/m²]" reads as written."""
 TEXT_COLOUR = "black"
+WINDOW_COLOUR = "#1f77b4"
+"""Apertures seen edge-on in a plan are drawn as thick lines of this colour (as in maps)."""
+BAR_X = 0.84
+"""Left edge of the false-colour bar [fraction of the picture width]."""
+PARALLEL_SHIFT = 0.14
+"""Parallel views with a colour bar move the room left by this much of the half-width."""
+TEXT_BOX_OPACITY = 0.85
 
 
-def room_polydata(
-    patches: PatchSet,
-    luminance_cd_m2: np.ndarray,
-    irradiance_lx: np.ndarray,
-    exitance_lm_m2: np.ndarray,
-    hide_ceiling: bool = False,
-) -> pv.PolyData:
-    """The room mesh with ``luminance_cd_m2``, ``irradiance_lx`` and ``exitance_lm_m2``
-    per point (area-weighted, per element side) and per cell."""
-    exclude = ceiling_elements(patches) if hide_ceiling else frozenset()
-    mesh = facet_mesh(patches, exclude)
-    return polydata(
-        mesh,
-        patches.area_m2,
-        {
-            "luminance_cd_m2": luminance_cd_m2,
-            "irradiance_lx": irradiance_lx,
-            "exitance_lm_m2": exitance_lm_m2,
-        },
+DISPLAYED = "apparent_luminance_cd_m2"
+"""The point array the pictures show: what a viewer in the room sees [cd/m²]."""
+
+
+@dataclass(frozen=True)
+class RoomFields:
+    """Per-patch values that are drawn and exported, each (n,) for n patches.
+
+    luminance_cd_m2 : reflected luminance B / π [cd/m²]
+    apparent_luminance_cd_m2 : what a viewer sees [cd/m²]: B / π, plus for glazing the
+        daylight it lets in as a diffuse equivalent (so windows do not render dark)
+    irradiance_lx : incident illuminance H [lx]
+    exitance_lm_m2 : radiosity B [lm/m²]
+    """
+
+    luminance_cd_m2: np.ndarray
+    apparent_luminance_cd_m2: np.ndarray
+    irradiance_lx: np.ndarray
+    exitance_lm_m2: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "luminance_cd_m2": self.luminance_cd_m2,
+            "apparent_luminance_cd_m2": self.apparent_luminance_cd_m2,
+            "irradiance_lx": self.irradiance_lx,
+            "exitance_lm_m2": self.exitance_lm_m2,
+        }
+
+
+def room_fields(solution) -> RoomFields:
+    """The ``RoomFields`` of a Solution (engine.pipeline).
+
+    A solution without daylight (or whose ``apparent_luminance_cd_m2`` cannot be formed,
+    which the property reports as AttributeError) shows its reflected luminance."""
+    apparent = getattr(solution, "apparent_luminance_cd_m2", None)
+    return RoomFields(
+        luminance_cd_m2=np.asarray(solution.luminance_cd_m2, dtype=float),
+        apparent_luminance_cd_m2=np.asarray(
+            solution.luminance_cd_m2 if apparent is None else apparent, dtype=float
+        ),
+        irradiance_lx=np.asarray(solution.irradiance_lx, dtype=float),
+        exitance_lm_m2=np.asarray(solution.exitance_lm_m2, dtype=float),
     )
+
+
+def room_polydata(patches: PatchSet, fields: RoomFields, hide_ceiling: bool = False) -> pv.PolyData:
+    """The room mesh with every ``RoomFields`` array per point (area-weighted, per element
+    side) and per cell."""
+    exclude = ceiling_elements(patches) if hide_ceiling else frozenset()
+    return polydata(facet_mesh(patches, exclude), patches.area_m2, fields.arrays())
+
+
+def tone_map_log_average_cd_m2(patches: PatchSet, fields: RoomFields) -> float:
+    """The natural style's adaptation luminance: area-weighted log-average of what is seen
+    [cd/m²] (windows included, as a camera's exposure would include them)."""
+    return log_average_cd_m2(fields.apparent_luminance_cd_m2, patches.area_m2)
 
 
 def luminaire_polydata(scene: Scene) -> pv.PolyData | None:
@@ -65,12 +109,13 @@ def luminaire_polydata(scene: Scene) -> pv.PolyData | None:
     pd = pv.PolyData(points, cells)
     lum_cd_m2 = [q.flux_lm / (np.pi * q.size_m[0] * q.size_m[1]) for q in quads]
     pd.point_data["luminance_cd_m2"] = np.repeat(lum_cd_m2, 4)
+    pd.point_data[DISPLAYED] = np.repeat(lum_cd_m2, 4)
     return pd
 
 
 def natural_rgb(pd: pv.PolyData, log_average: float) -> np.ndarray:
     """(w, 3) uint8 tone-mapped grey per point of ``pd`` (see ``tonemap``)."""
-    return grey_rgb_u8(reinhard(pd.point_data["luminance_cd_m2"], log_average))
+    return grey_rgb_u8(reinhard(pd.point_data[DISPLAYED], log_average))
 
 
 def font_px(size_at_800: int, height_px: int) -> int:
@@ -84,15 +129,27 @@ def use_font(prop) -> None:
     prop.SetFontFile(FONT_FILE)
 
 
+def text_box(prop) -> None:
+    """Give a vtkTextProperty a white box, so text reads over dark renders too."""
+    prop.SetBackgroundColor(1.0, 1.0, 1.0)
+    prop.SetBackgroundOpacity(TEXT_BOX_OPACITY)
+
+
 def fix_fonts(plotter: pv.Plotter) -> None:
-    """Use ``FONT_FILE`` in every scalar bar of the plotter."""
+    """``FONT_FILE`` and a white text box for every scalar bar's title and labels.
+
+    Each text gets its own box (no frame behind the whole bar: VTK draws that frame
+    below the title, which then looked cut off)."""
     for bar in plotter.scalar_bars.values():
-        use_font(bar.GetTitleTextProperty())
-        use_font(bar.GetLabelTextProperty())
+        for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
+            use_font(prop)
+            text_box(prop)
+        bar.SetTextPad(2)
 
 
-def apply_camera(plotter: pv.Plotter, cam: Camera) -> None:
-    """Set the plotter's camera from a ``Camera``."""
+def apply_camera(plotter: pv.Plotter, cam: Camera, bar: bool = False) -> None:
+    """Set the plotter's camera from a ``Camera``; with ``bar``, a parallel view's room is
+    moved left (``PARALLEL_SHIFT``) to leave the colour bar's strip free."""
     c = plotter.camera
     c.position = cam.position_m
     c.focal_point = cam.target_m
@@ -100,6 +157,8 @@ def apply_camera(plotter: pv.Plotter, cam: Camera) -> None:
     if cam.parallel:
         plotter.enable_parallel_projection()
         c.parallel_scale = cam.parallel_scale_m
+        if bar:
+            c.SetWindowCenter(PARALLEL_SHIFT, 0.0)
     else:
         c.view_angle = cam.fov_deg
     plotter.reset_camera_clipping_range()
@@ -135,7 +194,7 @@ def draw_false_colour(
     """Add the room in false-colour luminance with a labelled colour bar."""
     plotter.add_mesh(
         pd,
-        scalars="luminance_cd_m2",
+        scalars=DISPLAYED,
         preference="point",
         cmap=cmap,
         clim=clim,
@@ -150,14 +209,12 @@ def draw_false_colour(
             "n_labels": 5,
             "color": TEXT_COLOUR,
             "vertical": True,
-            "position_x": 0.83,
+            "position_x": BAR_X,
             "position_y": 0.06,
-            "width": 0.1,
-            "height": 0.8,
+            "width": 0.08,
+            "height": 0.78,
             "title_font_size": font_px(14, plotter.window_size[1]),
             "label_font_size": font_px(13, plotter.window_size[1]),
-            "fill": True,
-            "background_color": "white",
         },
     )
 
@@ -181,8 +238,7 @@ def draw_caption(plotter: pv.Plotter, text: str) -> None:
     actor = plotter.add_text(text, position="upper_left", font_size=size, color=TEXT_COLOUR)
     prop = actor.GetTextProperty()
     use_font(prop)
-    prop.SetBackgroundColor(1.0, 1.0, 1.0)
-    prop.SetBackgroundOpacity(0.85)
+    text_box(prop)
 
 
 def draw_outlines(plotter: pv.Plotter, pd: pv.PolyData) -> None:
@@ -194,6 +250,19 @@ def draw_outlines(plotter: pv.Plotter, pd: pv.PolyData) -> None:
         plotter.add_mesh(edges, color="black", line_width=2, lighting=False)
 
 
+def draw_windows(plotter: pv.Plotter, pd: pv.PolyData, patches: PatchSet) -> None:
+    """Apertures' boundaries as thick blue lines (a plan sees wall windows edge-on)."""
+    apertures = [k for k, e in enumerate(patches.elements) if e.kind == "aperture"]
+    if not apertures:
+        return
+    glass = pd.remove_cells(np.flatnonzero(~np.isin(pd.cell_data["element"], apertures)))
+    edges = glass.extract_feature_edges(
+        boundary_edges=True, feature_edges=False, manifold_edges=False, non_manifold_edges=False
+    )
+    if edges.n_cells:
+        plotter.add_mesh(edges, color=WINDOW_COLOUR, line_width=8, render_lines_as_tubes=True, lighting=False)
+
+
 def opaque_luminance_cd_m2(patches: PatchSet, luminance_cd_m2: np.ndarray) -> np.ndarray:
     """Patch luminance [cd/m²] of the room's surfaces, apertures (sky seen through glass)
     left out: the false-colour range follows the room, windows clamp to the top colour.
@@ -202,18 +271,18 @@ def opaque_luminance_cd_m2(patches: PatchSet, luminance_cd_m2: np.ndarray) -> np
     return np.asarray(luminance_cd_m2)[opaque] if opaque.any() else np.asarray(luminance_cd_m2)
 
 
-def luminance_clim_cd_m2(scene: Scene, patches: PatchSet, luminance_cd_m2: np.ndarray) -> tuple[float, float]:
-    """False-colour range [cd/m²]: ``render.luminance_range_cd_m2`` or the opaque patches'."""
+def luminance_clim_cd_m2(scene: Scene, patches: PatchSet, fields: RoomFields) -> tuple[float, float]:
+    """False-colour range [cd/m²]: ``render.luminance_range_cd_m2`` or the opaque patches'
+    (windows, far brighter, clamp to the top colour)."""
     r = scene.render
-    return colour_range(opaque_luminance_cd_m2(patches, luminance_cd_m2), r.scale, r.luminance_range_cd_m2)
+    lum = opaque_luminance_cd_m2(patches, fields.apparent_luminance_cd_m2)
+    return colour_range(lum, r.scale, r.luminance_range_cd_m2)
 
 
 def render_room(
     scene: Scene,
     patches: PatchSet,
-    luminance_cd_m2: np.ndarray,
-    irradiance_lx: np.ndarray,
-    exitance_lm_m2: np.ndarray,
+    fields: RoomFields,
     cam: Camera,
     style: str,
     path: Path | None = None,
@@ -222,30 +291,31 @@ def render_room(
 
     style : "natural" | "false_color"
     """
-    pd = room_polydata(patches, luminance_cd_m2, irradiance_lx, exitance_lm_m2, cam.hide_ceiling)
+    pd = room_polydata(patches, fields, cam.hide_ceiling)
     plotter = new_plotter(cam)
     r = scene.render
+    log_average = tone_map_log_average_cd_m2(patches, fields)
+    lum = luminaire_polydata(scene)
     if style == "natural":
-        draw_natural(plotter, pd, log_average_cd_m2(luminance_cd_m2, patches.area_m2))
+        draw_natural(plotter, pd, log_average)
+        if lum is not None:
+            draw_natural(plotter, lum, log_average)
         caption = f"{scene.name} - {cam.name}, natural (Reinhard tone map)"
     elif style == "false_color":
-        clim = luminance_clim_cd_m2(scene, patches, luminance_cd_m2)
+        clim = luminance_clim_cd_m2(scene, patches, fields)
         draw_false_colour(plotter, pd, clim, r.scale, r.colormap)
+        if lum is not None:
+            draw_false_colour(plotter, lum, clim, r.scale, r.colormap, bar=False)
         caption = f"{scene.name} - {cam.name}, luminance ({r.scale} scale)"
     else:
         raise ValueError(f"unknown style {style!r}")
-    lum = luminaire_polydata(scene)
-    if lum is not None:
-        if style == "natural":
-            draw_natural(plotter, lum, log_average_cd_m2(luminance_cd_m2, patches.area_m2))
-        else:
-            draw_false_colour(plotter, lum, clim, r.scale, r.colormap, bar=False)
     if cam.plan:
         draw_outlines(plotter, pd)
+        draw_windows(plotter, pd, patches)
         draw_north_arrow(plotter, patches, scene.north_deg)
     draw_caption(plotter, caption)
     fix_fonts(plotter)
-    apply_camera(plotter, cam)
+    apply_camera(plotter, cam, bar=style == "false_color")
     if path is not None:
         plotter.screenshot(str(path))
     return plotter

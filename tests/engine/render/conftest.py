@@ -72,3 +72,30 @@ def compare_image(regenerate_images):
         )
 
     return check
+
+
+EXAMPLES_DIR = Path(__file__).resolve().parents[3] / "examples"
+
+
+def solve_example(name: str):
+    """examples/<name>.json solved at draft quality (seeded by the example's settings)."""
+    import json
+
+    from engine.pipeline import simulate
+    from engine.scene import Scene
+
+    doc = json.loads((EXAMPLES_DIR / f"{name}.json").read_text())
+    doc.setdefault("settings", {})["quality"] = "draft"
+    return simulate(Scene.model_validate(doc))
+
+
+@pytest.fixture(scope="session")
+def office():
+    """examples/office.json (ceiling panels, no windows), draft quality."""
+    return solve_example("office")
+
+
+@pytest.fixture(scope="session")
+def sidelit():
+    """examples/sidelit_office.json (a south window under a CIE overcast sky), draft."""
+    return solve_example("sidelit_office")

@@ -57,3 +57,37 @@ def test_scene_views_come_first_and_names_stay_unique():
     assert not cams[0].parallel
     off = box_scene(views=[VIEW], render={"auto_views": False})
     assert [c.name for c in cameras_for(off, patches)] == ["plan"]
+
+
+def test_interior_camera_of_a_room_without_apertures_looks_level_at_the_luminaires():
+    """examples/office.json has ceiling panels and no windows: the eye stands in a corner
+    at eye height and looks level toward the panels' centroid in plan."""
+    import json
+    from pathlib import Path
+
+    from engine.scene import Scene
+
+    doc = json.loads((Path(__file__).resolve().parents[3] / "examples" / "office.json").read_text())
+    scene = Scene.model_validate(doc)
+    patches = build_patches(scene, 0.5)
+    assert main_window(patches) is None
+    (cam,) = [c for c in cameras_for(scene, patches, (300, 200)) if c.name == "interior"]
+    lo, hi = patches.bounds_m
+    pos = np.array(cam.position_m)
+    assert np.all(pos > lo) and np.all(pos < hi)
+    assert_allclose(pos[:2], lo[:2] + 0.08 * (hi[:2] - lo[:2]), atol=1e-12)  # the low corner
+    centroid = np.mean([lum.center for lum in scene.luminaires], axis=0)
+    assert_allclose(cam.target_m[:2], centroid[:2], atol=1e-12)
+    assert_allclose([pos[2], cam.target_m[2]], [EYE_HEIGHT_M, EYE_HEIGHT_M], atol=1e-12)  # level
+
+
+def test_interior_camera_of_a_bare_box_looks_at_its_centre():
+    scene = box_scene(luminaires=[])
+    doc = scene.model_dump()
+    doc["surfaces"] = [{**s, "apertures": []} for s in doc["surfaces"]]
+    from engine.scene import Scene
+
+    bare = Scene.model_validate(doc)
+    patches = build_patches(bare, 0.5)
+    (cam,) = [c for c in cameras_for(bare, patches, (300, 200)) if c.name == "interior"]
+    assert_allclose(cam.target_m, [2.0, 2.5, EYE_HEIGHT_M], atol=1e-9)
