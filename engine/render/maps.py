@@ -122,15 +122,19 @@ def grid_array(values: np.ndarray, ij: np.ndarray, shape: tuple[int, int]) -> np
 def contour_levels(
     lo: float, hi: float, scale: str, n: int = 8, quantity: str = "illuminance_lx"
 ) -> np.ndarray:
-    """Contour levels strictly inside (lo, hi): ``DF_LEVELS_PCT`` for a daylight factor,
-    'nice' round values (1-2-5 per decade on a log scale) for illuminance."""
+    """Contour levels inside (lo, hi): ``DF_LEVELS_PCT`` for a daylight factor, 'nice'
+    round values (1-2-5 per decade on a log scale) for illuminance, not within 2 % of
+    the range's ends (there a level only rings one grid point with a dot-sized contour)."""
     if quantity == "daylight_factor_pct":
         levels = np.asarray(DF_LEVELS_PCT)
-    elif scale == "log":
+        return levels[(levels > lo) & (levels < hi)]
+    if scale == "log":
         levels = LogLocator(base=10, subs=(1.0, 2.0, 5.0)).tick_values(lo, hi)
     else:
         levels = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
-    return levels[(levels > lo) & (levels < hi)]
+    f = np.log10 if scale == "log" and lo > 0 else (lambda x: np.asarray(x, dtype=float))
+    margin = 0.02 * (f(hi) - f(lo))
+    return levels[(f(levels) > f(lo) + margin) & (f(levels) < f(hi) - margin)]
 
 
 def vertical_windows(scene: Scene, grid) -> list[np.ndarray]:

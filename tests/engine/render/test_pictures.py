@@ -296,3 +296,15 @@ def test_example_maps_match_references(request, tmp_path, compare_image, example
     path = tmp_path / "map.png"
     illuminance_map(sensor, sol.scene, dpi=60, size_px=SIZE).figure.savefig(path)
     compare_image(f"{example}-map", path)
+
+
+def test_contour_levels():
+    from engine.render.maps import contour_levels
+
+    # round isolux values, none within 2 % of the range's ends (350 lx rings one point)
+    assert_allclose(contour_levels(348.0, 575.0, "linear"), [400, 450, 500, 550])
+    assert_allclose(contour_levels(3.0, 900.0, "log"), [5, 10, 20, 50, 100, 200, 500])
+    # iso-DF at the design thresholds, whatever the scale
+    assert_allclose(
+        contour_levels(0.688, 24.0, "linear", quantity="daylight_factor_pct"), [1, 2, 3, 5, 10, 20]
+    )
