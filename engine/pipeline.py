@@ -91,7 +91,7 @@ class Solution:
     def apparent_luminance_cd_m2(self) -> np.ndarray:
         """What a viewer in the room sees [cd/m²]: B / π, plus for glazing the daylight it
         lets in as a diffuse equivalent (transmitted exitance / π)."""
-        day = self.direct.daylight
+        day = self.direct.daylight if self.direct is not None else None
         if day is None:
             return self.luminance_cd_m2
         return (self.exitance_lm_m2 + day.transmitted_exitance_lm_m2) / np.pi
