@@ -86,10 +86,14 @@ def main() -> int:
     k = rows[0][4].shape[1]
     print(f"sidelit office, CIE overcast 10 klx, quality standard, {args.seeds} seeds, {k} DF-grid sensors")
     print()
-    print("| target | patches | patch size [m] | time to DF grid [s] median (min–max) "
-          "| mean DF [%] | seed spread max | seed spread median | engine noise est. max |")
-    print("|-------:|--------:|---------------:|:-------------------------------------"
-          "|------------:|----------------:|-------------------:|----------------------:|")
+    print(
+        "| target | patches | patch size [m] | time to DF grid [s] median (min–max) "
+        "| mean DF [%] | seed spread max | seed spread median | engine noise est. max |"
+    )
+    print(
+        "|-------:|--------:|---------------:|:-------------------------------------"
+        "|------------:|----------------:|-------------------:|----------------------:|"
+    )
     for target, n, size, times, dfs, spread, noise in rows:
         t = f"{statistics.median(times):.2f} ({times.min():.2f}–{times.max():.2f})"
         print(

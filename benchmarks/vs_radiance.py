@@ -101,7 +101,7 @@ def polygon_with_seams(outer_m: np.ndarray, holes_m: list[np.ndarray]) -> np.nda
         i, j = np.unravel_index(np.argmin(d), d.shape)
         rev = np.roll(hole[::-1], -(len(hole) - 1 - j), axis=0)  # starts at hole[j], reversed
         k = next(n for n, v in enumerate(loop) if np.array_equal(v, outer_m[i]))
-        loop = loop[: k + 1] + [*rev, rev[0], outer_m[i]] + loop[k + 1 :]
+        loop = [*loop[: k + 1], *rev, rev[0], outer_m[i], *loop[k + 1 :]]
     return np.asarray(loop)
 
 
@@ -140,7 +140,9 @@ def _ident(name: str) -> str:
 # ------------------------------------------------------------------------------- sky
 
 
-def sky_rad(bin_dir: Path, horizontal_lx: float, ground_reflectance: float, sharp_horizon: bool = False) -> str:
+def sky_rad(
+    bin_dir: Path, horizontal_lx: float, ground_reflectance: float, sharp_horizon: bool = False
+) -> str:
     """CIE overcast sky and ground glows with unobstructed horizontal sky illuminance [lx].
 
     ``gensky -c -B E_h/179 -g ρ_g``; with ``sharp_horizon`` the brightness function is
@@ -150,7 +152,17 @@ def sky_rad(bin_dir: Path, horizontal_lx: float, ground_reflectance: float, shar
     """
     b_w_m2 = horizontal_lx / RADIANCE_EFFICACY_LM_W
     gensky = subprocess.run(
-        [str(bin_dir / "gensky"), "3", "21", "12", "-c", "-B", f"{b_w_m2:.6f}", "-g", f"{ground_reflectance}"],
+        [
+            str(bin_dir / "gensky"),
+            "3",
+            "21",
+            "12",
+            "-c",
+            "-B",
+            f"{b_w_m2:.6f}",
+            "-g",
+            f"{ground_reflectance}",
+        ],
         check=True,
         capture_output=True,
         text=True,
@@ -177,7 +189,10 @@ def rtrace_lx(
     bin_dir: Path, octree: Path, points_m: np.ndarray, normals: np.ndarray, args: tuple, nproc: int
 ) -> tuple[np.ndarray, float]:
     """Illuminance [lx] (k,) at points (k, 3) with normals (k, 3) by ``rtrace -I``, and wall time [s]."""
-    rays = "\n".join(" ".join(f"{c:.6f}" for c in (*p, *n)) for p, n in zip(points_m, normals)) + "\n"
+    rays = (
+        "\n".join(" ".join(f"{c:.6f}" for c in (*p, *n)) for p, n in zip(points_m, normals, strict=True))
+        + "\n"
+    )
     cmd = [str(bin_dir / "rtrace"), "-h", "-I+", "-w", "-n", str(nproc), *args, str(octree)]
     t = time.perf_counter()
     res = subprocess.run(cmd, input=rays, check=True, capture_output=True, text=True)
@@ -238,7 +253,7 @@ def row(label: str, seconds: float, df: np.ndarray, ref: np.ndarray) -> str:
 
 
 def main() -> int:
-    import pyradiance  # noqa: F401  (sets RAYPATH for the bundled binaries)
+    import pyradiance  # importing it sets RAYPATH for the bundled binaries
     from pyradiance.anci import BINPATH
 
     from engine.rooms import sidelit_office
@@ -261,7 +276,7 @@ def main() -> int:
     rho_g = float(sky["ground_reflectance"])
 
     df_std, sc_std, t_std = heliodon_run(doc, "standard", work / "result.json")
-    df_draft, sc_draft, t_draft = heliodon_run(doc, "draft")
+    df_draft, _, t_draft = heliodon_run(doc, "draft")
     points, normals = sensors_from_result(work / "result.json")
 
     sky_text = sky_rad(bin_dir, e_h, rho_g)
@@ -276,7 +291,9 @@ def main() -> int:
         ref_lx, t_ref = np.asarray(c["illuminance_lx"]), float(c["seconds"])
     else:
         ref_lx, t_ref = rtrace_lx(bin_dir, octree, points, normals, CONVERGED, args.nproc)
-        cached.write_text(json.dumps({"illuminance_lx": ref_lx.tolist(), "seconds": t_ref, "args": CONVERGED}))
+        cached.write_text(
+            json.dumps({"illuminance_lx": ref_lx.tolist(), "seconds": t_ref, "args": CONVERGED})
+        )
     ref = 100 * ref_lx / e_h
     fast_lx, t_fast = rtrace_lx(bin_dir, octree, points, normals, FAST, args.nproc)
     fast = 100 * fast_lx / e_h
@@ -326,18 +343,24 @@ def diagnose(doc, bin_dir, work, points, normals, e_h, rho_g, ref, df_std, sc_st
         cases.append((f"black room, {label}: Radiance SC vs Heliodon SC", 100 * lx / e_h, sc_std))
     # 2. full room with the sharp-horizon sky at the converged setting
     oct_ = build_octree(bin_dir, work, "office_sharp", scene_rad(doc) + sharp_sky)
-    lx, t = rtrace_lx(bin_dir, oct_, points, normals, CONVERGED, nproc)
+    lx, _ = rtrace_lx(bin_dir, oct_, points, normals, CONVERGED, nproc)
     sharp = 100 * lx / e_h
     cases.append(("full room, sharp horizon (converged)", sharp, df_std))
     cases.append(("full room, blended horizon (converged)", ref, df_std))
     cases.append(("reflected part: DF − SC, blended", ref - cases[0][1], df_std - sc_std))
     cases.append(("reflected part: DF − SC, sharp", sharp - cases[1][1], df_std - sc_std))
-    print("| case                                              | Radiance | Heliodon | mean err  | rms err  |")
-    print("|---------------------------------------------------|----------|----------|-----------|----------|")
+    print(
+        "| case                                              | Radiance | Heliodon | mean err  | rms err  |"
+    )
+    print(
+        "|---------------------------------------------------|----------|----------|-----------|----------|"
+    )
     for label, rad, hel in cases:
         e_mean = hel.mean() / rad.mean() - 1
         e_rms = np.sqrt(np.mean((hel / rad - 1) ** 2))
-        print(f"| {label:<49} | {rad.mean():8.3f} | {hel.mean():8.3f} | {100 * e_mean:+7.2f} % | {100 * e_rms:6.2f} % |")
+        print(
+            f"| {label:<49} | {rad.mean():8.3f} | {hel.mean():8.3f} | {100 * e_mean:+7.2f} % | {100 * e_rms:6.2f} % |"
+        )
     (work / "diagnose.json").write_text(
         json.dumps({label: {"radiance": r.tolist(), "heliodon": h.tolist()} for label, r, h in cases})
     )
