@@ -55,6 +55,8 @@ def seed_runs(doc: dict, patch_size_m: float, seeds: range):
         t = time.perf_counter()
         sol = simulate(scene)
         times.append(time.perf_counter() - t)
+        steps = {k: round(v, 2) for k, v in sol.document["timings_s"].items()}
+        print(f"  seed {seed}: {times[-1]:.2f} s {steps}", file=sys.stderr, flush=True)
         s = sol.sensors[0]
         dfs.append(np.asarray(s.daylight_factor_pct))
         if noise is None:
