@@ -132,7 +132,9 @@ def test_ies_and_ldt_of_one_distribution_light_a_room_alike():
                 "materials": {"wall": {"reflectance": 0.5}},
                 "surfaces": box_surfaces(4.0, 4.0, 3.0),
                 "luminaires": [_lum(position=[2.0, 2.0, 2.9], spin_deg=30.0, **{kind: text})],
-                "sensors": [{"name": "g", "type": "grid", "surface": "floor", "height_m": 0.8, "spacing_m": 0.5}],
+                "sensors": [
+                    {"name": "g", "type": "grid", "surface": "floor", "height_m": 0.8, "spacing_m": 0.5}
+                ],
                 "settings": {"quality": "draft"},
             }
         )
