@@ -171,7 +171,7 @@ def daylight_scene(scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_
         tri_front[mine] = o
         front_patches = np.flatnonzero((patches.element == k) & (patches.side > 0))
         pts = shapely.points(e.frame.to_2d(patches.centroid_m[front_patches]))
-        patch_cell[front_patches] = base + shapely.STRtree(pieces).query_nearest(pts)[1]
+        patch_cell[front_patches] = base + shapely.STRtree(pieces).query_nearest(pts, all_matches=False)[1]
         if e.two_sided:
             o2, _, _ = add_opening(
                 e.name, mat.transmittance, mat.transmission_model, e.frame, poly2d, coords, flip=True

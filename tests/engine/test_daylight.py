@@ -187,3 +187,18 @@ def test_north_rotation_turns_the_sun():
     sol = simulate(scene)
     e = sol.sensors[0].illuminance_lx
     assert e[0] - e[1] > 0.8 * 60000 * np.cos(np.radians(30))
+
+
+def test_patch_grid_finer_than_and_misaligned_with_opening_cells():
+    # 0.197 m patches on a 0.25 m window-cell grid: every glazed patch maps to one cell and
+    # the light let in does not depend on how the glazing is meshed
+    coarse = simulate(load_scene(sidelit_office(quality="draft")))
+    fine_doc = sidelit_office(quality="draft")
+    fine_doc["settings"]["patch_size_m"] = 0.197
+    fine = simulate(load_scene(fine_doc))
+    assert sum(fine.document["daylight"]["entering_lm"].values()) == pytest.approx(
+        sum(coarse.document["daylight"]["entering_lm"].values()), rel=0.01
+    )
+    glazed = fine.direct.daylight.transmitted_exitance_lm_m2 > 0
+    window = fine.patches.element == fine.patches.element_index("window")
+    assert np.array_equal(glazed, window)

@@ -15,6 +15,7 @@ import numpy as np
 
 from engine.geometry import PlaneFrame, plane_frame
 from engine.patches import PatchSet, build_patches
+from engine.rooms import box_surfaces
 from engine.scene import Scene
 
 SKY_LX = 10_000.0
@@ -54,6 +55,11 @@ class Solution:
 
 
 def box_scene(**extra) -> Scene:
+    window = {
+        "name": "window",
+        "material": "glass",
+        "vertices": [[0.5, 0, 0.9], [0.5, 0, 2.4], [3.5, 0, 2.4], [3.5, 0, 0.9]],
+    }
     doc = {
         "name": "box with a south window",
         "materials": {
@@ -64,43 +70,16 @@ def box_scene(**extra) -> Scene:
             "screen": {"reflectance": 0.6},
         },
         "surfaces": [
-            {
-                "name": "floor",
-                "material": "floor",
-                "vertices": [[0, 0, 0], [4, 0, 0], [4, 5, 0], [0, 5, 0]],
-            },
-            {
-                "name": "ceiling",
-                "material": "ceiling",
-                "vertices": [[0, 0, 3], [0, 5, 3], [4, 5, 3], [4, 0, 3]],
-            },
-            {
-                "name": "south wall",
-                "material": "wall",
-                "vertices": [[0, 0, 0], [0, 0, 3], [4, 0, 3], [4, 0, 0]],
-                "apertures": [
-                    {
-                        "name": "window",
-                        "material": "glass",
-                        "vertices": [[0.5, 0, 0.9], [0.5, 0, 2.4], [3.5, 0, 2.4], [3.5, 0, 0.9]],
-                    }
-                ],
-            },
-            {
-                "name": "north wall",
-                "material": "wall",
-                "vertices": [[0, 5, 0], [4, 5, 0], [4, 5, 3], [0, 5, 3]],
-            },
-            {
-                "name": "west wall",
-                "material": "wall",
-                "vertices": [[0, 0, 0], [0, 5, 0], [0, 5, 3], [0, 0, 3]],
-            },
-            {
-                "name": "east wall",
-                "material": "wall",
-                "vertices": [[4, 0, 0], [4, 0, 3], [4, 5, 3], [4, 5, 0]],
-            },
+            *box_surfaces(
+                4.0,
+                5.0,
+                3.0,
+                {
+                    "floor": "floor",
+                    "ceiling": "ceiling",
+                    **{f"{w} wall": "wall" for w in ("south", "north", "west", "east")},
+                },
+            ),
             {
                 "name": "partition",
                 "material": "screen",
@@ -130,6 +109,7 @@ def box_scene(**extra) -> Scene:
             },
         ],
     }
+    doc["surfaces"][2]["apertures"] = [window]  # the south wall
     doc.update(extra)
     return Scene.model_validate(doc)
 
