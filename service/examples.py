@@ -4,35 +4,55 @@ from __future__ import annotations
 
 import copy
 
-from engine.rooms import box_surfaces
-
-_SURFACES = box_surfaces(
-    4.0,
-    5.0,
-    3.0,
-    {
-        "floor": "floor",
-        "ceiling": "ceiling",
-        **{f"{w} wall": "wall" for w in ("south", "north", "west", "east")},
-    },
-)
-_SURFACES[2]["apertures"] = [
-    {
-        "name": "window",
-        "material": "glass",
-        "vertices": [[0.5, 0, 0.9], [0.5, 0, 2.4], [3.5, 0, 2.4], [3.5, 0, 0.9]],
-    }
-]
+_WALL = {"reflectance": 0.5}
 
 SMALL_ROOM: dict = {
     "name": "small office",
     "materials": {
         "floor": {"reflectance": 0.2},
-        "wall": {"reflectance": 0.5},
+        "wall": _WALL,
         "ceiling": {"reflectance": 0.8},
         "glass": {"reflectance": 0.08, "transmittance": 0.7},
     },
-    "surfaces": _SURFACES,
+    "surfaces": [
+        {
+            "name": "floor",
+            "material": "floor",
+            "vertices": [[0, 0, 0], [4, 0, 0], [4, 5, 0], [0, 5, 0]],
+        },
+        {
+            "name": "ceiling",
+            "material": "ceiling",
+            "vertices": [[0, 0, 3], [0, 5, 3], [4, 5, 3], [4, 0, 3]],
+        },
+        {
+            "name": "south wall",
+            "material": "wall",
+            "vertices": [[0, 0, 0], [0, 0, 3], [4, 0, 3], [4, 0, 0]],
+            "apertures": [
+                {
+                    "name": "window",
+                    "material": "glass",
+                    "vertices": [[0.5, 0, 0.9], [0.5, 0, 2.4], [3.5, 0, 2.4], [3.5, 0, 0.9]],
+                }
+            ],
+        },
+        {
+            "name": "north wall",
+            "material": "wall",
+            "vertices": [[0, 5, 0], [4, 5, 0], [4, 5, 3], [0, 5, 3]],
+        },
+        {
+            "name": "west wall",
+            "material": "wall",
+            "vertices": [[0, 0, 0], [0, 5, 0], [0, 5, 3], [0, 0, 3]],
+        },
+        {
+            "name": "east wall",
+            "material": "wall",
+            "vertices": [[4, 0, 0], [4, 0, 3], [4, 5, 3], [4, 5, 0]],
+        },
+    ],
     "luminaires": [
         {
             "name": "panel",
