@@ -35,7 +35,7 @@ import shapely
 from .contour import contour_form_factor
 from .geometry import plane_frame, polygon_2d
 from .glazing import transmittance
-from .patches import PatchSet, _triangulate, grid_pieces
+from .patches import PatchSet, grid_pieces, triangulate_piece
 from .rays import RayTracer, ray_offset_m
 from .sampling import Frames, ShiftedSobol
 from .scene import Scene
@@ -93,20 +93,11 @@ class DaylightScene:
         return len(self.cell_area_m2)
 
 
-def _ccw_triangles(xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Triangles wound counter-clockwise in the plane frame, degenerate ones dropped."""
-    a = xy[tri]
-    e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
-    signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    return np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)[np.abs(signed) > 0]
-
-
 def _pieces_3d(frame, pieces) -> tuple[list[np.ndarray], list[int]]:
     """Convex 4-vertex polygons (triangles padded) for 2-D pieces, and the piece of each."""
     polys, owner = [], []
     for c, piece in enumerate(pieces):
-        xy, tri = _triangulate(piece)
-        tri = _ccw_triangles(xy, tri)
+        xy, tri = triangulate_piece(piece)
         p3 = frame.to_3d(xy)
         if len(tri) == 2 and len(xy) == 4 and tri[1, 0] == tri[0, 0] and tri[1, 1] == tri[0, 2]:
             polys.append(p3[[tri[0, 0], tri[0, 1], tri[0, 2], tri[1, 2]]])
@@ -190,8 +181,7 @@ def daylight_scene(scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_
             o, _, _ = add_opening(
                 h.name or f"{s.name} hole {j + 1}", 1.0, "constant", frame, poly2d, frame.to_2d(v)
             )
-            xy, tri = _triangulate(poly2d)
-            tri = _ccw_triangles(xy, tri)
+            xy, tri = triangulate_piece(poly2d)
             vertices.append(frame.to_3d(xy))
             triangles.append(tri + n_v)
             n_v += len(xy)

@@ -135,8 +135,9 @@ def grid_pieces(poly2d: shapely.Geometry, vertex_coords: np.ndarray, size_m: flo
     return out
 
 
-def _triangulate(piece: shapely.Polygon) -> tuple[np.ndarray, np.ndarray]:
-    """(k, 2) vertices and (m, 3) counter-clockwise triangles of a 2-D polygon."""
+def triangulate_piece(piece: shapely.Polygon) -> tuple[np.ndarray, np.ndarray]:
+    """(k, 2) vertices and (m, 3) counter-clockwise, non-degenerate triangles of a 2-D
+    polygon (a rectangle becomes two triangles sharing the diagonal 0–2)."""
     piece = shapely.orient_polygons(piece) if hasattr(shapely, "orient_polygons") else piece
     if (
         len(piece.interiors) == 0
@@ -144,9 +145,19 @@ def _triangulate(piece: shapely.Polygon) -> tuple[np.ndarray, np.ndarray]:
         and np.isclose(piece.area, shapely.envelope(piece).area)
     ):
         xy = np.asarray(piece.exterior.coords)[:4]
-        return xy, np.array([[0, 1, 2], [0, 2, 3]])
+        return xy, ccw_triangles(xy, np.array([[0, 1, 2], [0, 2, 3]]))
     xy, tri = trimesh.creation.triangulate_polygon(piece, engine="earcut")
-    return np.asarray(xy, dtype=float), np.asarray(tri, dtype=np.int64)
+    xy = np.asarray(xy, dtype=float)
+    return xy, ccw_triangles(xy, np.asarray(tri, dtype=np.int64))
+
+
+def ccw_triangles(xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Triangles (m, 3) re-wound counter-clockwise in the plane (front = the frame's
+    normal), degenerate ones dropped."""
+    a = xy[tri]
+    e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
+    signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)[np.abs(signed) > 0]
 
 
 def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
@@ -176,13 +187,7 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
         elements.append(Element(name, material, kind, surface_index, two_sided, frame, poly.area))
         coords = np.concatenate([frame.to_2d(outer)] + [frame.to_2d(np.asarray(c)) for c in cutouts])
         for piece in grid_pieces(poly, coords, patch_size_m):
-            xy, tri = _triangulate(piece)
-            # keep counter-clockwise (front = frame normal) winding
-            a = xy[tri]
-            e1, e2 = a[:, 1] - a[:, 0], a[:, 2] - a[:, 0]
-            signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-            tri = np.where((signed < 0)[:, None], tri[:, [0, 2, 1]], tri)
-            tri = tri[np.abs(signed) > 0]
+            xy, tri = triangulate_piece(piece)
             if len(tri) == 0:
                 continue
             verts.append(frame.to_3d(xy))

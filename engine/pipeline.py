@@ -266,7 +266,7 @@ def simulate(
     return Solution(scene, settings, patches, b, h, e0, tuple(results), energy, sol, doc, direct)
 
 
-OPEN_SKY_RAYS_PER_PATCH = 256
+OPEN_SKY_RAYS_PER_PATCH = 128
 
 
 @dataclass(frozen=True)
@@ -346,11 +346,37 @@ class Daylight:
     transmitted_exitance_lm_m2: np.ndarray
 
 
+NEAR_OPENING_PATCHES = 3.0  # patch sizes from an opening within which daylight uses quadrature
+
+
+def near_opening_quadrature(ds, patches: PatchSet, quadrature, patch_size_m: float):
+    """Quadrature points for patches near an opening, where daylight varies fast across a
+    patch; the centroid (weight 1) for the others, where the midpoint rule's error,
+    O((patch size / distance)²), is small. Returns (points (q, 3), weights (q,), patch (q,)).
+    """
+    qp, qw, qo = quadrature
+    if ds.n_cells == 0:
+        return patches.centroid_m, np.ones(patches.n_patches), np.arange(patches.n_patches)
+    reach = NEAR_OPENING_PATCHES * max(patch_size_m, float(np.sqrt(ds.cell_area_m2.max())))
+    near = np.zeros(patches.n_patches, dtype=bool)
+    for a in range(0, patches.n_patches, 4096):
+        c = patches.centroid_m[a : a + 4096]
+        d2 = ((c[:, None, :] - ds.cell_centroid_m[None, :, :]) ** 2).sum(axis=2)
+        near[a : a + 4096] = d2.min(axis=1) < reach * reach
+    far = np.flatnonzero(~near)
+    keep = near[qo]
+    return (
+        np.concatenate([qp[keep], patches.centroid_m[far]]),
+        np.concatenate([qw[keep], np.ones(len(far))]),
+        np.concatenate([qo[keep], far]),
+    )
+
+
 def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_nrm) -> Daylight:
     """Direct daylight on patches and sensors, and the flux entering each opening."""
     sky = prepare_sky(scene.sky, scene.north_deg)
     ds = daylight_scene(scene, patches, tau, settings.patch_size_m)
-    qp, qw, qo = quadrature
+    qp, qw, qo = near_opening_quadrature(ds, patches, quadrature, settings.patch_size_m)
     on_patches = direct_daylight(
         ds,
         sky,
