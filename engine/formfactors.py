@@ -21,6 +21,7 @@ import scipy.sparse as sp
 
 from .contour import contour_form_factor
 from .errors import ResourceLimitError
+from .kernels import count_hits_block, hemisphere_rays
 from .patches import PatchSet
 from .rays import RayTracer, ray_offset_m
 from .sampling import Frames, ShiftedSobol, triangle_points
@@ -158,28 +159,6 @@ class PatchSampler:
         return pts
 
 
-def _row_block(seen: np.ndarray, k: int, rays: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One chunk's hits as a CSR block: (entries per row (k,), columns, counts).
-
-    seen : (k * rays,) patch hit by each ray (emitter-major), negative for no patch.
-    """
-    ok = np.flatnonzero(seen >= 0)
-    dtype = np.int32 if k * n < 2**31 else np.int64
-    key = (ok // rays).astype(dtype) * dtype(n) + seen[ok].astype(dtype)
-    if k * n <= 4 * len(key):  # few patches: counting beats sorting
-        c = np.bincount(key, minlength=k * n)
-        uk = np.flatnonzero(c)
-        return np.bincount(uk // n, minlength=k), (uk % n).astype(np.int32), c[uk]
-    key.sort()
-    if len(key) == 0:
-        return np.zeros(k, dtype=np.int64), key.astype(np.int32), np.zeros(0, dtype=np.int64)
-    starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
-    uk = key[starts]
-    counts = np.diff(np.append(starts, len(key)))
-    per_row = np.bincount(uk // n, minlength=k)
-    return per_row, (uk % n).astype(np.int32), counts
-
-
 def count_hits(
     patches: PatchSet,
     tracer: RayTracer,
@@ -201,15 +180,13 @@ def count_hits(
     back-face fraction (n_emitters,))
     """
     n = patches.n_patches
-    t = len(patches.triangles)
     chunk = chunk or max(1, (1 << 16) // rays)
-    # per triangle (and a sentinel row t for a miss): front normal, and the patch seen
-    # from the front / back side (-2: the black back of a one-sided surface; -1: a miss)
-    normal = np.zeros((t + 1, 3), dtype=np.float32)
-    normal[:t] = patches.normal[patches.triangle_front_patch]
-    side = np.full((t + 1, 2), -1, dtype=np.int32)
-    side[:t, 0] = patches.triangle_front_patch
-    side[:t, 1] = np.where(patches.triangle_back_patch >= 0, patches.triangle_back_patch, -2)
+    front_normal = np.ascontiguousarray(patches.normal[patches.triangle_front_patch], dtype=np.float32)
+    # the patch seen from the front / back side of each triangle (-2: the black back of a
+    # one-sided surface)
+    side = np.empty((len(patches.triangles), 2), dtype=np.int32)
+    side[:, 0] = patches.triangle_front_patch
+    side[:, 1] = np.where(patches.triangle_back_patch >= 0, patches.triangle_back_patch, -2)
     escape = np.zeros(n_emitters)
     back = np.zeros(n_emitters)
     done = [0]
@@ -217,19 +194,15 @@ def count_hits(
     def work(a: int, b: int):
         k = b - a
         o, d = make_rays(np.arange(a, b))
+        d = np.ascontiguousarray(d, dtype=np.float32)
         tri = tracer.intersect_serial(o, d)
-        tri[tri < 0] = t
-        f = normal[tri]
-        from_back = (d[:, 0] * f[:, 0] + d[:, 1] * f[:, 1] + d[:, 2] * f[:, 2]) >= 0
-        seen = side[tri, from_back.view(np.int8)]
-        per_ray = seen.reshape(k, rays)
-        escape[a:b] = np.count_nonzero(per_ray == -1, axis=1) / rays
-        back[a:b] = np.count_nonzero(per_ray == -2, axis=1) / rays
-        block = _row_block(seen, k, rays, n)
+        per_row, cols, counts, misses, backs = count_hits_block(tri, d, front_normal, side, k, rays, n)
+        escape[a:b] = misses / rays
+        back[a:b] = backs / rays
         done[0] += k
         if progress:
             progress(stage, min(1.0, done[0] / n_emitters))
-        return block
+        return per_row, cols, counts
 
     parts = tracer.map_chunks(work, n_emitters, chunk)
     if not parts:
@@ -257,11 +230,24 @@ def hemisphere_form_factors(
     frames = Frames(patches.normal)
     sampler = PatchSampler(patches)
 
+    quad = sampler.quad
+
     def make_rays(idx):
-        u = samples.dims(idx, (1, 2, 3, 4))
-        origins = sampler.points(idx, samples.dims(idx, (0,))[0], u[0], u[1])
-        origins += offset * frames.normal[idx, None, :]
-        return origins.reshape(-1, 3), frames.cosine_directions(idx, u[2], u[3]).reshape(-1, 3)
+        origins = np.empty((len(idx) * r, 3), dtype=np.float32)
+        dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
+        hemisphere_rays(
+            idx, samples.base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
+            frames.t1, frames.t2, frames.normal, offset, origins, dirs,
+        )  # fmt: skip
+        other = np.flatnonzero(~quad[idx])
+        if len(other):  # patches that are not parallelograms: pick a triangle, then a point
+            sub = idx[other]
+            u = samples.dims(sub, (0, 1, 2, 3, 4))
+            pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
+            rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
+            origins[rows] = pts.reshape(-1, 3)
+            dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
+        return origins, dirs
 
     f, escape, back = count_hits(patches, tracer, n, r, make_rays, progress=progress, stage="form factors")
     return FormFactors(f, escape, back, n * r, "hemisphere")

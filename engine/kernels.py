@@ -1,0 +1,104 @@
+"""Compiled inner loops of the form-factor stage (numba, ``nogil``).
+
+Per ray the form-factor stage does a handful of arithmetic operations around each Embree
+query: make the ray, find which side of which patch it hit, count it. In numpy each of
+those is a pass over memory that also holds the GIL, so on a 2-core machine the bookkeeping
+cost as much as the tracing. These kernels do the same arithmetic in one pass, without the
+GIL, so chunks run truly in parallel next to Embree. They compute exactly what the numpy
+code they replace computed (``tests/engine/test_kernels.py`` checks them against it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(nogil=True, cache=True)
+def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, offset, origins_out, dirs_out):
+    """Rays of parallelogram patches: stratified points (bilinear map) and cosine-weighted
+    directions from one shifted Sobol' set per patch.
+
+    idx : (k,) patches; base : (5, r) float32 Sobol' points; shift : (5, n) float32
+    per-patch Cranley–Patterson shifts (dimension 0, the triangle choice, is unused here);
+    origin, edge_u, edge_v, t1, t2, normal : (n, 3) float32; offset : ray offset [m]
+    origins_out, dirs_out : (k * r, 3) float32, filled in emitter-major order
+    """
+    r = base.shape[1]
+    two_pi = np.float32(2.0 * np.pi)
+    for a in range(idx.shape[0]):
+        p = idx[a]
+        for j in range(r):
+            u1 = base[1, j] + shift[1, p]
+            u2 = base[2, j] + shift[2, p]
+            u3 = base[3, j] + shift[3, p]
+            u4 = base[4, j] + shift[4, p]
+            if u1 >= 1:
+                u1 -= 1
+            if u2 >= 1:
+                u2 -= 1
+            if u3 >= 1:
+                u3 -= 1
+            if u4 >= 1:
+                u4 -= 1
+            rad = np.sqrt(u3)
+            z = np.sqrt(max(np.float32(1.0) - u3, np.float32(0.0)))
+            phi = two_pi * u4
+            x = rad * np.cos(phi)
+            y = rad * np.sin(phi)
+            i = a * r + j
+            for c in range(3):
+                origins_out[i, c] = (
+                    origin[p, c] + u1 * edge_u[p, c] + u2 * edge_v[p, c] + offset * normal[p, c]
+                )
+                dirs_out[i, c] = x * t1[p, c] + y * t2[p, c] + z * normal[p, c]
+
+
+@njit(nogil=True, cache=True)
+def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
+    """Classify and count one chunk of first hits, as a block of CSR rows.
+
+    tri : (k * rays,) hit triangle, -1 for a miss; dirs : (k * rays, 3) ray directions
+    front_normal : (t, 3) float32; side : (t, 2) int32 patch on the front / back side of
+    each triangle (-2 for the black back of a one-sided surface)
+    returns (entries per row (k,), columns (m,) int32 sorted within rows, counts (m,),
+    misses per row (k,), back-face hits per row (k,))
+    """
+    scratch = np.zeros(n, np.int64)
+    touched = np.empty(rays, np.int32)
+    per_row = np.zeros(k, np.int64)
+    cols = np.empty(k * rays, np.int32)
+    counts = np.empty(k * rays, np.int64)
+    escape = np.zeros(k, np.int64)
+    back = np.zeros(k, np.int64)
+    pos = 0
+    for row in range(k):
+        seen_here = 0
+        for j in range(rays):
+            i = row * rays + j
+            t = tri[i]
+            if t < 0:
+                escape[row] += 1
+                continue
+            dot = (
+                dirs[i, 0] * front_normal[t, 0]
+                + dirs[i, 1] * front_normal[t, 1]
+                + dirs[i, 2] * front_normal[t, 2]
+            )
+            s = side[t, 0] if dot < 0 else side[t, 1]
+            if s < 0:
+                back[row] += 1
+                continue
+            if scratch[s] == 0:
+                touched[seen_here] = s
+                seen_here += 1
+            scratch[s] += 1
+        ordered = np.sort(touched[:seen_here])
+        for q in range(seen_here):
+            col = ordered[q]
+            cols[pos] = col
+            counts[pos] = scratch[col]
+            scratch[col] = 0
+            pos += 1
+        per_row[row] = seen_here
+    return per_row, cols[:pos].copy(), counts[:pos].copy(), escape, back
