@@ -23,10 +23,13 @@ def utcnow() -> dt.datetime:
 
 
 def as_utc(value: dt.datetime | None) -> dt.datetime | None:
-    """SQLite returns naive datetimes; every stored time is UTC."""
-    if value is None or value.tzinfo is not None:
+    """A stored time in UTC. Every stored time is UTC, but SQLite returns it naive and
+    PostgreSQL (timestamptz) returns it in the connection's TimeZone, e.g. +05:45."""
+    if value is None:
         return value
-    return value.replace(tzinfo=dt.UTC)
+    if value.tzinfo is None:
+        return value.replace(tzinfo=dt.UTC)
+    return value.astimezone(dt.UTC)
 
 
 @dataclass(frozen=True)
@@ -121,7 +124,13 @@ class JobStore:
     # ------------------------------------------------------------------- execution
 
     def claim_next(self) -> JobRecord | None:
-        """Mark the oldest queued job running and return it; None when the queue is empty."""
+        """Mark the oldest queued job running and return it; None when none is free to claim.
+
+        On PostgreSQL the candidate row is locked with ``FOR UPDATE SKIP LOCKED``, so
+        concurrent claimers take different jobs instead of queueing on the same row and
+        retrying; SQLite has no row locks (SQLAlchemy omits the clause) and serialises
+        writers, and the conditional UPDATE below keeps a claim exclusive on both.
+        """
         for _ in range(8):
             with self._session() as s, s.begin():
                 job_id = s.scalar(
@@ -129,6 +138,7 @@ class JobStore:
                     .where(JobRecord.state == "queued")
                     .order_by(JobRecord.created_at, JobRecord.id)
                     .limit(1)
+                    .with_for_update(skip_locked=True)
                 )
                 if job_id is None:
                     return None

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import importlib.util
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
 from service.core.config import ServiceSettings
 from service.main import create_app
+from tests.service.pg import pg_cluster  # noqa: F401  (the session fixture)
 
 FAKE = "tests.service.fake_engine:simulate"
 REAL = "engine.pipeline:simulate"
@@ -55,8 +59,40 @@ def wait_for(
     raise AssertionError(f"job {job_id} still {job['state']} after {timeout_s} s")
 
 
+# The job store's back ends. Tests marked ``on_both_backends`` run on each (the PostgreSQL
+# one on the throwaway cluster of tests/service/pg.py); every other test uses SQLite.
+BACKENDS = ("sqlite", "postgresql")
+on_both_backends = pytest.mark.parametrize("backend", BACKENDS, indirect=True, scope="module")
+
+
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    settings = make_settings(tmp_path_factory.mktemp("svc"))
-    with TestClient(create_app(settings)) as c:
-        yield c
+def backend(request) -> str:
+    """The job store's back end: sqlite (the default) or postgresql (``on_both_backends``)."""
+    return getattr(request, "param", "sqlite")
+
+
+@contextmanager
+def store_url(backend: str, request, data_dir: Path) -> Iterator[str]:
+    """SQLAlchemy URL of an empty job store: a SQLite file in ``data_dir`` (the service's
+    default place) or a new database on the session's PostgreSQL cluster."""
+    if backend == "sqlite":
+        yield f"sqlite:///{(data_dir / 'jobs.sqlite3').resolve()}"
+    else:
+        with request.getfixturevalue("pg_cluster").database() as url:
+            yield url
+
+
+@pytest.fixture
+def job_store_url(backend, request, tmp_path) -> Iterator[str]:
+    """An empty job store for one test (SQLite under ``tmp_path``, or PostgreSQL)."""
+    with store_url(backend, request, tmp_path) as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory, backend, request):
+    data_dir = tmp_path_factory.mktemp("svc")
+    with store_url(backend, request, data_dir) as url:
+        settings = make_settings(data_dir, database_url=url)
+        with TestClient(create_app(settings)) as c:
+            yield c

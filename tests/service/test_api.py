@@ -1,14 +1,16 @@
 """The HTTP API over real worker processes and a real SQLite file, with a fake engine
-(tests/service/fake_engine.py) so queue, auth and error paths are fast and exact."""
+(tests/service/fake_engine.py) so queue, auth and error paths are fast and exact. The tests
+that exercise the job store (``on_both_backends``) run on PostgreSQL too."""
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 
 import pytest
 
 from service.examples import small_room
-from tests.service.conftest import AUTH_A, AUTH_B, wait_for
+from tests.service.conftest import AUTH_A, AUTH_B, on_both_backends, wait_for
 from tests.service.fake_engine import fake_illuminance_lx, simulate
 
 PROBLEM = "application/problem+json"
@@ -32,6 +34,7 @@ def test_no_key_and_wrong_key_are_401(client):
         assert r.headers["www-authenticate"].startswith("Bearer")
 
 
+@on_both_backends
 def test_another_keys_job_is_404(client):
     job = submit(client, {"scene": small_room()})
     wait_for(client, job["id"], AUTH_A)
@@ -63,12 +66,16 @@ def test_sync_simulation_returns_the_engines_document(client):
 # -------------------------------------------------------------------------- jobs
 
 
+@on_both_backends
 def test_submit_poll_result_and_artifacts(client):
     job = submit(client, {"scene": small_room(), "label": "office"})
     assert job["state"] in ("queued", "running")
     done = wait_for(client, job["id"], AUTH_A)
     assert done["state"] == "succeeded" and done["progress"] == 1.0
-    assert done["finished_at"] >= done["started_at"] >= done["created_at"]
+    times = [dt.datetime.fromisoformat(done[k]) for k in ("created_at", "started_at", "finished_at")]
+    # stored and reported in UTC, whatever the database session's time zone (pg.py: +05:45)
+    assert [t.utcoffset() for t in times] == [dt.timedelta(0)] * 3
+    assert times == sorted(times)
     result = client.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()
     assert [i["name"] for i in result["items"]] == ["scene"]
     assert result["items"][0]["result"]["sensors"][0]["illuminance_lx"] == [395.0]
@@ -94,6 +101,7 @@ def test_artifact_names_cannot_leave_the_job_directory(client):
         assert r.status_code == 404
 
 
+@on_both_backends
 def test_batch_of_20_material_variants(client):
     reflectances = [0.05 + 0.04 * k for k in range(20)]
     body = {
@@ -139,6 +147,7 @@ def test_variant_can_remove_the_sky_and_replace_luminaires(client):
     assert items["two-panels"]["sky"] == "cie_overcast"
 
 
+@on_both_backends
 def test_paging(client):
     ids = [submit(client, {"scene": small_room()}, AUTH_B)["id"] for _ in range(3)]
     page = client.get("/v1/jobs?limit=2", headers=AUTH_B).json()
@@ -238,6 +247,7 @@ def test_worker_crash_fails_the_job_with_a_reason_and_the_next_job_runs(client):
 # ------------------------------------------------------------------ cancellation
 
 
+@on_both_backends
 def test_cancel_running_job_terminates_its_worker(client):
     runner = client.app.state.runtime.runner
     job = submit(client, {"scene": small_room(name="sleep:60")})
@@ -249,6 +259,7 @@ def test_cancel_running_job_terminates_its_worker(client):
     assert client.delete(f"/v1/jobs/{job['id']}", headers=AUTH_A).json()["state"] == "cancelled"
 
 
+@on_both_backends
 def test_cancel_queued_job_and_finished_job(client):
     blocker = submit(client, {"scene": small_room(name="sleep:60")})
     queued = submit(client, {"scene": small_room()})
@@ -262,6 +273,7 @@ def test_cancel_queued_job_and_finished_job(client):
 # ---------------------------------------------------------------- health, metrics
 
 
+@on_both_backends
 def test_health_ready_metrics(client):
     assert client.get("/healthz").json() == {"status": "ok"}
     ready = client.get("/readyz")

@@ -2,7 +2,7 @@
 data directory; every job ends succeeded or failed with a stated reason, none lost or stuck.
 
 The service runs as a real process (``service.server.serve`` under uvicorn) on a real
-SQLite file with real worker processes.
+SQLite file, or a real PostgreSQL database, with real worker processes.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import httpx
 import pytest
 
 from service.examples import small_room
-from tests.service.conftest import AUTH_A, FAKE, KEY_A, REAL, needs_pipeline
+from tests.service.conftest import AUTH_A, FAKE, KEY_A, REAL, needs_pipeline, on_both_backends
 
 ROOT = Path(__file__).resolve().parents[2]
 TERMINAL = ("succeeded", "failed", "cancelled")
@@ -75,21 +75,25 @@ def poll(base: str, job_id: str, states, timeout_s: float) -> dict:
 
 
 @pytest.mark.parametrize(
-    ("simulate", "scene"),
+    ("simulate", "scene", "backend"),
     [
-        pytest.param(FAKE, small_room(name="sleep:1.5"), id="fake-engine"),
+        pytest.param(FAKE, small_room(name="sleep:1.5"), "sqlite", id="fake-engine-sqlite"),
+        pytest.param(FAKE, small_room(name="sleep:1.5"), "postgresql", id="fake-engine-postgresql"),
         pytest.param(
             REAL,
             small_room(settings={"seed": 0, "quality": "draft", "rays_per_patch": 1024}),
-            id="real-engine",
+            "sqlite",
+            id="real-engine-sqlite",
             marks=needs_pipeline,
         ),
     ],
+    indirect=["backend"],
 )
-def test_sigkill_with_jobs_queued_and_running(tmp_path, simulate, scene):
+def test_sigkill_with_jobs_queued_and_running(tmp_path, simulate, scene, job_store_url):
     port = free_port()
     base = f"http://127.0.0.1:{port}"
-    proc = start_service(tmp_path, simulate, port)
+    env = {"HELIODON_DATABASE_URL": job_store_url}
+    proc = start_service(tmp_path, simulate, port, env)
     try:
         ids = []
         for _ in range(3):
@@ -101,7 +105,7 @@ def test_sigkill_with_jobs_queued_and_running(tmp_path, simulate, scene):
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
 
-    proc = start_service(tmp_path, simulate, port)
+    proc = start_service(tmp_path, simulate, port, env)
     try:
         jobs = [poll(base, job_id, TERMINAL, 120) for job_id in ids]
     finally:
@@ -114,11 +118,12 @@ def test_sigkill_with_jobs_queued_and_running(tmp_path, simulate, scene):
         assert jobs[0]["attempts"] == 2 and "re-queued" in jobs[0]["note"]
 
 
-def test_recovery_requeues_then_fails_with_a_reason(tmp_path):
+@on_both_backends
+def test_recovery_requeues_then_fails_with_a_reason(job_store_url):
     """Store level: a job interrupted max_attempts times is failed, saying why."""
     from service.store import JobStore
 
-    store = JobStore(f"sqlite:///{tmp_path / 'jobs.sqlite3'}")
+    store = JobStore(job_store_url)
     job = store.create(owner="o", kind="scene", items=[{"name": "scene", "scene": {}}], label=None)
     assert store.claim_next().id == job.id
     assert [r.action for r in store.recover(max_attempts=2)] == ["requeued"]
@@ -128,3 +133,4 @@ def test_recovery_requeues_then_fails_with_a_reason(tmp_path):
     assert [r.action for r in store.recover(max_attempts=2)] == ["failed"]
     failed = store.get(job.id)
     assert failed.state == "failed" and "stopped while this job was running" in failed.error["detail"]
+    store.close()
