@@ -196,22 +196,23 @@ def count_hits(
         o, d = make_rays(np.arange(a, b))
         d = np.ascontiguousarray(d, dtype=np.float32)
         tri = tracer.intersect_serial(o, d)
-        per_row, cols, counts, misses, backs = count_hits_block(tri, d, front_normal, side, k, rays, n)
+        per_row, cols, fractions, misses, backs = count_hits_block(tri, d, front_normal, side, k, rays, n)
         escape[a:b] = misses / rays
         back[a:b] = backs / rays
         done[0] += k
         if progress:
             progress(stage, min(1.0, done[0] / n_emitters))
-        return per_row, cols, counts
+        return per_row, cols, fractions
 
     parts = tracer.map_chunks(work, n_emitters, chunk)
     if not parts:
         return sp.csr_matrix((n_emitters, n)), escape, back
     indptr = np.concatenate([[0], np.cumsum(np.concatenate([p[0] for p in parts]))])
+    if indptr[-1] < 2**31:  # keep indices and pointers int32: scipy then copies neither
+        indptr = indptr.astype(np.int32)
     indices = np.concatenate([p[1] for p in parts])
-    data = np.concatenate([p[2] for p in parts]) / rays
+    data = np.concatenate([p[2] for p in parts])
     m = sp.csr_matrix((data, indices, indptr), shape=(n_emitters, n))
-    m.has_sorted_indices = True
     return m, escape, back
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(nogil=True, cache=True)
+@njit(nogil=True, cache=True, fastmath=True)
 def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, offset, origins_out, dirs_out):
     """Rays of parallelogram patches: stratified points (bilinear map) and cosine-weighted
     directions from one shifted Sobol' set per patch.
@@ -25,27 +25,29 @@ def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, of
     origins_out, dirs_out : (k * r, 3) float32, filled in emitter-major order
     """
     r = base.shape[1]
-    two_pi = np.float32(2.0 * np.pi)
+    two_pi = 2.0 * np.pi
+    # φ = 2π((b + s) mod 1): the shift is a rotation, so cos φ and sin φ come from the
+    # angle-sum identities, with no trigonometry per ray
+    cb = np.cos(two_pi * base[4]).astype(np.float32)
+    sb = np.sin(two_pi * base[4]).astype(np.float32)
     for a in range(idx.shape[0]):
         p = idx[a]
+        cs = np.float32(np.cos(two_pi * shift[4, p]))
+        ss = np.float32(np.sin(two_pi * shift[4, p]))
         for j in range(r):
             u1 = base[1, j] + shift[1, p]
             u2 = base[2, j] + shift[2, p]
             u3 = base[3, j] + shift[3, p]
-            u4 = base[4, j] + shift[4, p]
             if u1 >= 1:
                 u1 -= 1
             if u2 >= 1:
                 u2 -= 1
             if u3 >= 1:
                 u3 -= 1
-            if u4 >= 1:
-                u4 -= 1
             rad = np.sqrt(u3)
             z = np.sqrt(max(np.float32(1.0) - u3, np.float32(0.0)))
-            phi = two_pi * u4
-            x = rad * np.cos(phi)
-            y = rad * np.sin(phi)
+            x = rad * (cb[j] * cs - sb[j] * ss)
+            y = rad * (sb[j] * cs + cb[j] * ss)
             i = a * r + j
             for c in range(3):
                 origins_out[i, c] = (
@@ -61,14 +63,15 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
     tri : (k * rays,) hit triangle, -1 for a miss; dirs : (k * rays, 3) ray directions
     front_normal : (t, 3) float32; side : (t, 2) int32 patch on the front / back side of
     each triangle (-2 for the black back of a one-sided surface)
-    returns (entries per row (k,), columns (m,) int32 sorted within rows, counts (m,),
-    misses per row (k,), back-face hits per row (k,))
+    returns (entries per row (k,), columns (m,) int32 in order of first hit within each
+    row (deterministic, not sorted), fractions count / rays (m,) float64, misses per row
+    (k,), back-face hits per row (k,))
     """
     scratch = np.zeros(n, np.int64)
     touched = np.empty(rays, np.int32)
     per_row = np.zeros(k, np.int64)
     cols = np.empty(k * rays, np.int32)
-    counts = np.empty(k * rays, np.int64)
+    fractions = np.empty(k * rays, np.float64)
     escape = np.zeros(k, np.int64)
     back = np.zeros(k, np.int64)
     pos = 0
@@ -93,12 +96,11 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
                 touched[seen_here] = s
                 seen_here += 1
             scratch[s] += 1
-        ordered = np.sort(touched[:seen_here])
         for q in range(seen_here):
-            col = ordered[q]
+            col = touched[q]
             cols[pos] = col
-            counts[pos] = scratch[col]
+            fractions[pos] = scratch[col] / rays
             scratch[col] = 0
             pos += 1
         per_row[row] = seen_here
-    return per_row, cols[:pos].copy(), counts[:pos].copy(), escape, back
+    return per_row, cols[:pos].copy(), fractions[:pos].copy(), escape, back

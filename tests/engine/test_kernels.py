@@ -55,7 +55,7 @@ def test_count_hits_block_matches_a_bincount():
     ).astype(np.int32)
     tri = np.where(rng.random(k * rays) < 0.1, -1, rng.integers(0, t, k * rays)).astype(np.int32)
     dirs = rng.normal(size=(k * rays, 3)).astype(np.float32)
-    per_row, cols, counts, misses, backs = count_hits_block(tri, dirs, front_normal, side, k, rays, n)
+    per_row, cols, fractions, misses, backs = count_hits_block(tri, dirs, front_normal, side, k, rays, n)
     # the numpy formulation
     hit = tri >= 0
     tt = np.where(hit, tri, 0)
@@ -65,7 +65,10 @@ def test_count_hits_block_matches_a_bincount():
     dense = np.zeros((k, n), int)
     np.add.at(dense, (rows[seen >= 0], seen[seen >= 0]), 1)
     np.testing.assert_array_equal(per_row, (dense > 0).sum(axis=1))
-    np.testing.assert_array_equal(cols, np.nonzero(dense)[1])
-    np.testing.assert_array_equal(counts, dense[dense > 0])
+    rows_of_entries = np.repeat(np.arange(k), per_row)
+    got = np.zeros((k, n))
+    got[rows_of_entries, cols] = fractions
+    np.testing.assert_array_equal(got, dense / rays)  # each (row, column) once, count / rays
+    assert len(set(zip(rows_of_entries, cols, strict=True))) == len(cols)
     np.testing.assert_array_equal(misses, (seen == -1).reshape(k, rays).sum(axis=1))
     np.testing.assert_array_equal(backs, (seen == -2).reshape(k, rays).sum(axis=1))
