@@ -22,12 +22,7 @@ import numpy as np
 from .contour import contour_form_factor
 from .patches import PatchSet
 from .rays import RayTracer
-from .sampling import (
-    cosine_directions,
-    rotated_samples,
-    sobol_points,
-    uniform_sphere_directions,
-)
+from .sampling import Frames, sobol_points, uniform_sphere_directions
 from .scene import LambertianPanel, LambertianPointLuminaire, PointLuminaire, Scene
 
 AREA_VISIBILITY_COARSE = 2  # shadow-ray targets per side of an area source
@@ -205,10 +200,14 @@ def source_loss_lm(
         weights = src.intensity_cd(dirs) * 4 * np.pi / len(dirs)
         origins = np.broadcast_to(src.position_m, dirs.shape)
     else:
-        u = rotated_samples(sobol_points(n_rays, 4, seed), np.zeros((1, 4)))[0]
+        u = sobol_points(n_rays, 4, seed)
         a, b, _, d = src.polygon_m[:4]
         origins = a + u[:, :1] * (b - a) + u[:, 1:2] * (d - a)
-        dirs = cosine_directions(u[None, :, 2:4], src.normal[None, :])[0]
+        dirs = (
+            Frames(src.normal[None, :])
+            .cosine_directions(np.array([0]), u[None, :, 2], u[None, :, 3])[0]
+            .astype(float)
+        )
         weights = np.full(len(dirs), src.flux_lm / len(dirs))
     tri, _ = tracer.intersect(np.ascontiguousarray(origins), dirs)
     seen = classify_hits(patches, tri, dirs)
