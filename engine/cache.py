@@ -15,7 +15,7 @@ import json
 import os
 import tempfile
 from collections import OrderedDict
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,7 @@ from . import __version__
 from .formfactors import FormFactors
 from .geometry import PlaneFrame
 from .patches import Element, PatchSet
+from .rays import RayTracer
 from .scene import ResolvedSettings, Scene
 from .sensors import Gather, GridLayout, SensorLayout
 
@@ -41,6 +42,14 @@ class GeometryArtefact:
     layouts: tuple[SensorLayout, ...]
     gather: Gather
     build_seconds: dict
+    tracer: RayTracer | None = field(default=None, compare=False, repr=False)
+    """The Embree scene of the patches, kept in memory (not saved): built once per artefact."""
+
+    def ray_tracer(self) -> RayTracer:
+        """The patches' tracer, built on first use (after loading from disk)."""
+        if self.tracer is None:
+            object.__setattr__(self, "tracer", RayTracer(self.patches.vertices_m, self.patches.triangles))
+        return self.tracer
 
 
 def geometry_key(scene: Scene, settings: ResolvedSettings) -> str:
@@ -87,9 +96,9 @@ def _get_csr(arrays, prefix: str) -> sp.csr_matrix:
 def save_artefact(art: GeometryArtefact, path: Path) -> None:
     """Write the artefact to ``path`` (.npz) atomically."""
     arrays: dict[str, np.ndarray] = {}
-    for f in fields(PatchSet):
-        if f.name != "elements":
-            arrays[f"patches.{f.name}"] = getattr(art.patches, f.name)
+    for f_ in fields(PatchSet):
+        if f_.name != "elements":
+            arrays[f"patches.{f_.name}"] = getattr(art.patches, f_.name)
     _put_csr(arrays, "ff", art.form_factors.matrix)
     arrays["ff.escape"] = art.form_factors.escape_fraction
     arrays["ff.back"] = art.form_factors.backface_fraction

@@ -109,8 +109,14 @@ def _pieces_3d(frame, pieces) -> tuple[list[np.ndarray], list[int]]:
     return polys, owner
 
 
-def daylight_scene(scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_m: float) -> DaylightScene:
-    """Openings (transmitting elements and holes) split into cells, and their tracer."""
+def daylight_scene(
+    scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_m: float, tracer: RayTracer | None = None
+) -> DaylightScene:
+    """Openings (transmitting elements and holes) split into cells, and their tracer.
+
+    ``tracer`` (the patches' own) is reused when the scene has no holes; holes add their
+    own clear triangles, so then a tracer over both is built.
+    """
     cell_m = max(size_m, OPENING_CELL_MIN_M)
     models = np.array([scene.materials[e.material].transmission_model for e in patches.elements])
     t = len(patches.triangles)
@@ -192,7 +198,9 @@ def daylight_scene(scene: Scene, patches: PatchSet, tau_patch: np.ndarray, size_
             backs.append(np.full(len(tri), -1))
 
     return DaylightScene(
-        tracer=RayTracer(np.concatenate(vertices), np.concatenate(triangles)),
+        tracer=tracer
+        if tracer is not None and len(triangles) == 1
+        else RayTracer(np.concatenate(vertices), np.concatenate(triangles)),
         tri_normal=np.concatenate(tri_normal),
         tri_tau=np.concatenate(tri_tau),
         tri_model=np.concatenate(tri_model).astype(str),

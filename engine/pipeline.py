@@ -153,7 +153,7 @@ def build_geometry(
     nrm = np.concatenate([lay.normals for lay in layouts]) if layouts else np.zeros((0, 3))
     gather = gather_weights(patches, tracer, pts, nrm, settings.sensor_rays, settings.seed)
     times["sensor_rays_s"] = time.perf_counter() - t
-    return GeometryArtefact(geometry_key(scene, settings), patches, ff, layouts, gather, times)
+    return GeometryArtefact(geometry_key(scene, settings), patches, ff, layouts, gather, times, tracer)
 
 
 def material_arrays(scene: Scene, patches: PatchSet) -> tuple[np.ndarray, np.ndarray]:
@@ -195,7 +195,7 @@ def simulate(
     dkey = direct_key(scene, art.key)
     direct = cache.get_extra(dkey) if cache is not None else None
     if direct is None:
-        direct = direct_light(scene, settings, patches, tau, sensor_pts, sensor_nrm, report)
+        direct = direct_light(scene, settings, art.ray_tracer(), patches, tau, sensor_pts, sensor_nrm, report)
         if cache is not None:
             cache.put_extra(dkey, direct)
     e0, e0_sensors, day = direct.patches_lx, direct.sensors_lx, direct.daylight
@@ -300,9 +300,8 @@ def direct_key(scene: Scene, geometry: str) -> str:
     return "direct:" + hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def direct_light(scene, settings, patches, tau, sensor_pts, sensor_nrm, report) -> DirectLight:
-    """E₀ from luminaires and daylight on every patch (quadrature mean) and sensor."""
-    tracer = RayTracer(patches.vertices_m, patches.triangles)
+def direct_light(scene, settings, tracer, patches, tau, sensor_pts, sensor_nrm, report) -> DirectLight:
+    """E₀ [lx] from luminaires and daylight on every patch (quadrature mean) and sensor."""
     offset = ray_offset_m(patches.diagonal_m)
     sources = light_sources(scene, _photometric_sources())
     qp, qw, qo = patch_quadrature(patches)
@@ -315,7 +314,7 @@ def direct_light(scene, settings, patches, tau, sensor_pts, sensor_nrm, report) 
     day = None
     if scene.sky is not None:
         report("daylight", 0.0)
-        day = daylight_step(scene, settings, patches, tau, (qp, qw, qo), sensor_pts, sensor_nrm)
+        day = daylight_step(scene, settings, tracer, patches, tau, (qp, qw, qo), sensor_pts, sensor_nrm)
         e0 = e0 + day.patches_lx
         e0_sensors = e0_sensors + day.sensors.total_lx
     return DirectLight(
@@ -372,10 +371,10 @@ def near_opening_quadrature(ds, patches: PatchSet, quadrature, patch_size_m: flo
     )
 
 
-def daylight_step(scene, settings, patches, tau, quadrature, sensor_pts, sensor_nrm) -> Daylight:
-    """Direct daylight on patches and sensors, and the flux entering each opening."""
+def daylight_step(scene, settings, tracer, patches, tau, quadrature, sensor_pts, sensor_nrm) -> Daylight:
+    """Direct daylight [lx] on patches and sensors, and the flux entering each opening [lm]."""
     sky = prepare_sky(scene.sky, scene.north_deg)
-    ds = daylight_scene(scene, patches, tau, settings.patch_size_m)
+    ds = daylight_scene(scene, patches, tau, settings.patch_size_m, tracer)
     qp, qw, qo = near_opening_quadrature(ds, patches, quadrature, settings.patch_size_m)
     on_patches = direct_daylight(
         ds,
@@ -418,6 +417,9 @@ def energy_balance(patches, ff, direct: DirectLight, rho, tau, b, h) -> Energy:
     openings) and daylight falling on surfaces by other paths (open sky, sun not through
     an opening). Light out: absorbed by surfaces and black back faces, or escaped
     (directly from luminaires, reflected out of the scene, transmitted out by glazing).
+
+    rho, tau : (n,) reflectance, transmittance [-]; b : (n,) exitance [lm/m²];
+    h : (n,) irradiance [lx]
     """
     day = direct.daylight
     e0 = direct.patches_lx

@@ -91,6 +91,14 @@ class Tokens:
         line = self.line()
         return as_int(self.float(field), line=line, field=field)
 
+    def choice(self, field: str, allowed: tuple[int, ...], described: str) -> int:
+        """The next integer, which must be one of ``allowed`` (``described`` for the message)."""
+        line = self.line()
+        value = self.int(field)
+        if value not in allowed:
+            raise PhotometryError(f"{field} must be {described}, got {value}", line=line, field=field)
+        return value
+
     def floats(self, n: int, field: str) -> np.ndarray:
         """The next n numbers as a (n,) array; their lines in ``self.block_lines`` (n,)."""
         if self.remaining < n:

@@ -171,20 +171,8 @@ def parse_ies(text: str) -> IesFile:
             line=line,
             field="number of horizontal angles",
         )
-    line = tokens.line()
-    ptype = tokens.int("photometric type")
-    if ptype not in (1, 2, 3):
-        raise PhotometryError(
-            f"photometric type must be 1 (C), 2 (B) or 3 (A), got {ptype}",
-            line=line,
-            field="photometric type",
-        )
-    line = tokens.line()
-    units = tokens.int("units type")
-    if units not in (1, 2):
-        raise PhotometryError(
-            f"units type must be 1 (feet) or 2 (metres), got {units}", line=line, field="units type"
-        )
+    ptype = tokens.choice("photometric type", (1, 2, 3), "1 (C), 2 (B) or 3 (A)")
+    units = tokens.choice("units type", (1, 2), "1 (feet) or 2 (metres)")
     width = tokens.float("width")
     length = tokens.float("length")
     height = tokens.float("height")
@@ -247,14 +235,7 @@ def parse_ies(text: str) -> IesFile:
 
 
 def _parse_tilt(tokens: Tokens) -> TiltData:
-    line = tokens.line()
-    geometry = tokens.int("lamp-to-luminaire geometry")
-    if geometry not in (1, 2, 3):
-        raise PhotometryError(
-            f"lamp-to-luminaire geometry must be 1, 2 or 3, got {geometry}",
-            line=line,
-            field="lamp-to-luminaire geometry",
-        )
+    geometry = tokens.choice("lamp-to-luminaire geometry", (1, 2, 3), "1, 2 or 3")
     line = tokens.line()
     n = check_count(tokens.int("number of tilt angles"), line=line, field="number of tilt angles")
     angles = tokens.floats(n, "tilt angles")
