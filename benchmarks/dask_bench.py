@@ -119,22 +119,39 @@ def warm_scene() -> dict:
 
 
 def warm_worker() -> None:
-    """Run on every Dask worker before timing (what the local run's warm-up job does)."""
+    """Run on every Dask worker before timing (what the local run's warm-up job does for
+    its one worker): a solve and its files, pictures included, so that no worker imports
+    VTK or starts its renderer inside a timed study (2.5-3 s of CPU on the first picture,
+    measured: without this only the worker that ran the warm-up job was warm)."""
     from engine.pipeline import simulate
     from engine.scene import load_scene
+    from service.artifacts import write_artifacts
 
-    simulate(load_scene(warm_scene()))
+    with tempfile.TemporaryDirectory() as out:
+        write_artifacts(simulate(load_scene(warm_scene())), Path(out))
 
 
-def finish(c, body: dict) -> None:
+POLL_S = 0.25
+"""Between two looks at the job [s]. The wall time is the job record's own (submission to
+end), so the polling does not set it; polling every 10 ms cost this process 35 % of a
+CPU (7 ms per GET, measured at load 4), taken from a pinned worker when two workers
+occupy both CPUs."""
+
+
+def finish(c, body: dict) -> float:
+    """Submit a job, wait for it; its wall time [s] from the record: submission to end."""
+    import datetime as dt
+
     job = c.post("/v1/jobs", json=body, headers=AUTH).json()
     while True:
         state = c.get(f"/v1/jobs/{job['id']}", headers=AUTH).json()
         if state["state"] in ("succeeded", "failed", "cancelled"):
             break
-        time.sleep(0.01)
+        time.sleep(POLL_S)
     if state["state"] != "succeeded":
         raise SystemExit(f"job {state['state']}: {state.get('error')}")
+    ends = [dt.datetime.fromisoformat(state[k].replace("Z", "+00:00")) for k in ("created_at", "finished_at")]
+    return (ends[1] - ends[0]).total_seconds()
 
 
 def task_seconds(c) -> float:
@@ -144,9 +161,27 @@ def task_seconds(c) -> float:
     return float(m.group(1)) if m else 0.0
 
 
-def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float]:
-    """(wall time [s] of one study, its item tasks' own time on Dask workers [s], its
-    geometry task's compute time [s] (Dask's task stream))."""
+def proc_cpu_seconds(pid: int) -> float:
+    """CPU time [s] process ``pid`` has used so far, every thread (/proc/<pid>/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def workers_cpu(settings, jobs: list) -> dict:
+    """CPU time [s] of every worker process so far: the local executor's job workers
+    (``jobs``: their PIDs) or each Dask worker's."""
+    if settings.executor != "dask":
+        return {pid: proc_cpu_seconds(pid) for pid in jobs}
+    import distributed
+
+    with distributed.Client(settings.dask_address, set_as_default=False) as cl:
+        return cl.run(cpu_seconds)
+
+
+def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, float, float]:
+    """(wall time [s] of one study (its job record: submission to end), its item tasks' own
+    time on Dask workers [s], its geometry tasks' compute time [s] (Dask's task stream),
+    the CPU time [s] every worker process used during it)."""
     from fastapi.testclient import TestClient
 
     from service.core.config import ServiceSettings
@@ -155,15 +190,15 @@ def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as tmp:
         settings = ServiceSettings(data_dir=Path(tmp), api_keys=KEY, **settings_kw)
         with TestClient(create_app(settings)) as c:
+            jobs = [p.pid for p in multiprocessing.active_children() if "job" in p.name]
             if pin and settings.executor == "local":  # the job worker processes: one core each
-                for k, child in enumerate(p for p in multiprocessing.active_children() if "job" in p.name):
-                    pin_process(child.pid, {sorted(os.sched_getaffinity(0))[k % os.cpu_count()]})
+                for k, pid in enumerate(jobs):
+                    pin_process(pid, {sorted(os.sched_getaffinity(0))[k % os.cpu_count()]})
             finish(c, {"scene": warm_scene()})  # worker imports and compiled kernels, untimed
-            before, start = task_seconds(c), time.time()
-            t = time.perf_counter()
-            finish(c, body)
-            wall, inside = time.perf_counter() - t, task_seconds(c) - before
-    return wall, inside, geometry_seconds(settings, start)
+            before, start, cpu0 = task_seconds(c), time.time(), workers_cpu(settings, jobs)
+            wall = finish(c, body)
+            inside, cpu1 = task_seconds(c) - before, workers_cpu(settings, jobs)
+    return wall, inside, geometry_seconds(settings, start), sum(cpu1[w] - cpu0[w] for w in cpu1)
 
 
 def geometry_seconds(settings, start: float) -> float:
@@ -245,6 +280,9 @@ def build_on_dask(address: str, doc: dict, blocks: int) -> tuple[float, dict]:
                 doc, scene, geometry_key(scene, scene.settings.resolved()), {"limits": None}, job_dir, "bench"
             )
             answer = futures[-1].result()
+            print(
+                f"geometry task stages [wall s, CPU s]: {answer.get('stages')}", file=sys.stderr, flush=True
+            )
             wall = time.perf_counter() - t
             if not answer.get("built"):
                 raise SystemExit(f"geometry not built: {answer}")

@@ -14,6 +14,7 @@ import functools
 import hashlib
 import json
 import os
+import shutil
 import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass, field, fields
@@ -169,11 +170,51 @@ def save_artefact(art: GeometryArtefact, path: Path) -> None:
             }
         meta["layouts"].append(entry)
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    _write_npz(arrays, path)
+
+
+def _write_npz(arrays: dict[str, np.ndarray], path: Path) -> None:
+    """``arrays`` to ``path`` (.npz, uncompressed) whole or not at all: written beside it,
+    then moved into place (a reader, or a writer of the same content, never sees half)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
-        np.savez(fh, **arrays)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_form_factor_block(ff: FormFactors, path: Path) -> None:
+    """One row block of form factors (``hemisphere_form_factors(..., rows=)``: its rows
+    only, every column) to ``path`` (.npz, arrays only) atomically. A block is a pure
+    function of the scene and its rows, so writing it again (a retried task) writes the
+    same bytes."""
+    arrays: dict[str, np.ndarray] = {
+        "escape": ff.escape_fraction,
+        "back": ff.backface_fraction,
+        "meta": np.frombuffer(json.dumps({"rays": ff.rays, "method": ff.method}).encode(), dtype=np.uint8),
+    }
+    _put_csr(arrays, "ff", ff.matrix)
+    if ff.transmitted is not None:
+        _put_csr(arrays, "ff.transmitted", ff.transmitted)
+    _write_npz(arrays, path)
+
+
+def load_form_factor_block(path: Path) -> FormFactors:
+    """A row block written by ``save_form_factor_block``."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(bytes(z["meta"]).decode())
+        return FormFactors(
+            _get_csr(z, "ff"),
+            z["escape"],
+            z["back"],
+            meta["rays"],
+            meta["method"],
+            _get_csr(z, "ff.transmitted") if "ff.transmitted.shape" in z else None,
+        )
 
 
 def load_artefact(path: Path) -> GeometryArtefact:
@@ -259,6 +300,18 @@ class GeometryCache:
         path = self._path(art.key)
         if path is not None:
             save_artefact(art, path)
+
+    def block_path(self, key: str, block: int, blocks: int) -> Path:
+        """Where row block ``block`` of ``blocks`` of the artefact ``key``'s form factors is
+        kept while the artefact is built (``save_form_factor_block``); needs a directory."""
+        if self.directory is None:
+            raise ValueError("row-block files need a cache directory")
+        return self.directory / "blocks" / key / f"{block:05d}-of-{blocks:05d}.npz"
+
+    def drop_blocks(self, key: str) -> None:
+        """Remove the artefact ``key``'s row-block files (once the artefact is written)."""
+        if self.directory is not None:
+            shutil.rmtree(self.directory / "blocks" / key, ignore_errors=True)
 
     def get_extra(self, key: str):
         """A derived, in-memory-only item (direct light, the arrival operator) or None."""

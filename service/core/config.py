@@ -157,7 +157,7 @@ class ServiceSettings(BaseSettings):
         default=0,
         ge=0,
         le=4096,
-        description="Row blocks of such a build; 0: one per Dask worker at submission.",
+        description="Row blocks of such a build; 0: three per Dask worker at submission.",
     )
     annual_sensor_chunk: int | None = Field(
         default=None,

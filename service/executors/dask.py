@@ -68,6 +68,12 @@ wakes it at once)."""
 ENGINE_SIMULATE = "engine.pipeline:simulate"
 """The engine's simulate: only its items have a geometry artefact to build first."""
 
+BLOCKS_PER_WORKER = 3
+"""Row blocks per worker of a split form-factor build (``dask_form_factor_blocks`` 0):
+blocks of equal patch counts cost unequal time (the 51k office's halves 9.9 and 12.2 s
+of CPU, benchmarks/results/dask.md), so each worker takes several and the one that
+finishes first takes the next; each block costs its own ray tracer (0.1 s at 51k)."""
+
 CANCEL_FLAG = ".cancel"
 RUN_FILE = ".run"
 ATTEMPTS_DIR = ".attempts"
@@ -135,10 +141,26 @@ def patches_task(scene_json: str, cache_dir: str, limits: dict | None):
         return {"error": str(exc)}
 
 
-def block_task(scene_json: str, built, block: int, blocks: int, job_dir: str, run_id: str):
+def block_task(
+    scene_json: str,
+    built,
+    block: int,
+    blocks: int,
+    job_dir: str,
+    run_id: str,
+    cache_dir: str,
+    key: str,
+):
     """Rows ``block`` of ``blocks`` (an equal share of the patches, in order) of the scene's
-    hemisphere form factors (``engine.pipeline.form_factor_rows``), or what ``built`` (the
-    patches task's answer) says instead (None, an error)."""
+    hemisphere form factors (``engine.pipeline.form_factor_rows``), written to the shared
+    cache directory (``GeometryCache.block_path``: one file per block, written atomically),
+    or what ``built`` (the patches task's answer) says instead (None, an error).
+
+    Returns ``{"block", "path", "rows": [start, stop]}``: only the file's name travels to
+    the assembling task, never the rows. A block is a pure function of the scene and its
+    rows, so a file already there (a retried task, an earlier run of the same geometry)
+    is used as it is; two attempts writing it at once write the same bytes."""
+    from engine.cache import save_form_factor_block
     from engine.errors import CancelledError
     from engine.pipeline import form_factor_rows
     from engine.scene import Scene
@@ -154,11 +176,17 @@ def block_task(scene_json: str, built, block: int, blocks: int, job_dir: str, ru
     patches, _ = built
     n = patches.n_patches
     rows = slice(block * n // blocks, (block + 1) * n // blocks)
+    path = worker_cache(cache_dir).block_path(key, block, blocks)
+    answer = {"block": block, "path": str(path), "rows": [rows.start, rows.stop]}
+    if path.exists():
+        return answer
     scene = Scene.model_validate_json(scene_json)
     try:
-        return form_factor_rows(scene, scene.settings.resolved(), patches, rows, progress=report)
+        ff = form_factor_rows(scene, scene.settings.resolved(), patches, rows, progress=report)
     except CancelledError as exc:
         return {"error": str(exc)}
+    save_form_factor_block(ff, path)
+    return answer
 
 
 def geometry_task(scene_json: str, cache_dir: str, limits: dict | None, built=None, *blocks) -> dict:
@@ -169,7 +197,7 @@ def geometry_task(scene_json: str, cache_dir: str, limits: dict | None, built=No
     Returns ``{"key", "built": bool, "blocks": int, "where"}``; a scene the engine refuses
     returns ``built: False`` with ``error`` (its items then meet the same error and report
     it)."""
-    from engine.cache import geometry_key
+    from engine.cache import geometry_key, load_form_factor_block
     from engine.formfactors import assemble_row_blocks
     from engine.pipeline import build_geometry
     from engine.scene import Scene
@@ -184,16 +212,39 @@ def geometry_task(scene_json: str, cache_dir: str, limits: dict | None, built=No
         key = geometry_key(scene, settings)
         if cache.get(key) is not None:
             return {"key": key, "built": False, "blocks": 0, "where": where}
-        failed = next((x for x in (built, *blocks) if isinstance(x, dict)), None)
+        failed = next((x for x in (built, *blocks) if isinstance(x, dict) and "error" in x), None)
         if failed is not None:
             return {"key": None, "built": False, "blocks": 0, "where": where, "error": failed["error"]}
         kw = make_limits(limits)
+        t = [time.perf_counter(), time.process_time()]
+        stages = {}
+
+        def lap(name: str) -> None:
+            now = [time.perf_counter(), time.process_time()]
+            stages[name] = [round(now[0] - t[0], 3), round(now[1] - t[1], 3)]
+            t[:] = now
+
         if built is not None and blocks and all(b is not None for b in blocks):
-            kw |= {"built_patches": built, "form_factors": assemble_row_blocks(blocks)}
-        cache.put(build_geometry(scene, settings, **kw))
+            files = [Path(b["path"]) for b in sorted(blocks, key=lambda b: b["block"])]
+            kw |= {
+                "built_patches": built,
+                "form_factors": assemble_row_blocks(load_form_factor_block(f) for f in files),
+            }
+            lap("assemble")
+        art = build_geometry(scene, settings, **kw)
+        lap("build")
+        cache.put(art)
+        cache.drop_blocks(key)  # the artefact holds them now
+        lap("write")
     except Exception as exc:
         return {"key": None, "built": False, "blocks": 0, "where": where, "error": str(exc)}
-    return {"key": key, "built": True, "blocks": len(blocks) if "form_factors" in kw else 0, "where": where}
+    return {
+        "key": key,
+        "built": True,
+        "blocks": len(blocks) if "form_factors" in kw else 0,
+        "where": where,
+        "stages": stages,
+    }
 
 
 ANNUAL_ATTEMPTS_DIR = ".attempts-annual"
@@ -494,7 +545,7 @@ class DaskSlot:
             return 0
         if estimate_work(scene).patches < settings.dask_split_patches:
             return 0
-        return max(1, settings.dask_form_factor_blocks or self.ex.workers())
+        return max(1, settings.dask_form_factor_blocks or BLOCKS_PER_WORKER * self.ex.workers())
 
     def geometry_tasks(self, doc: dict, scene, gkey: str, task: dict, job_dir: Path, run_id: str) -> list:
         """The tasks that build one geometry: [geometry] or [patches, blocks…, geometry]."""
@@ -516,6 +567,8 @@ class DaskSlot:
                 blocks,
                 str(job_dir),
                 run_id,
+                cache_dir,
+                gkey,
                 key=f"heliodon-block-{tag}-{b}",
             )
             for b in range(blocks)

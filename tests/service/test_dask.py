@@ -283,6 +283,7 @@ def test_form_factors_in_1_2_3_row_blocks_are_the_whole_matrix(cluster, tmp_path
             assert f"1 geometry build(s) ({blocks} form-factor row block(s))" in job["note"], job["note"]
             got = c.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"][0]["result"]
         ff = artefact_arrays(data / "geometry-cache")
+        assert not list((data / "geometry-cache").glob("blocks/*/*"))  # block files removed
         assert ff["ff.shape"].tolist() == [sc_n := whole.matrix.shape[0], sc_n]
         for name, want in (
             ("ff.data", whole.matrix.data),
@@ -296,6 +297,62 @@ def test_form_factors_in_1_2_3_row_blocks_are_the_whole_matrix(cluster, tmp_path
             assert np.array_equal(ff[name], want), (blocks, name)
         assert got["counts"].pop("geometry_reused") is True
         assert comparable(got) == comparable(local), blocks  # bit for bit
+
+
+def _same_form_factors(a, b) -> None:
+    """Bit-for-bit equality of two FormFactors: matrix (data, indices, pointers, shape),
+    escape and back-face fractions, transmitted part, ray count and method."""
+    import numpy as np
+
+    for m, w in ((a.matrix, b.matrix), (a.transmitted, b.transmitted)):
+        assert m.shape == w.shape
+        for part in ("data", "indices", "indptr"):
+            assert np.array_equal(getattr(m, part), getattr(w, part)), part
+    assert np.array_equal(a.escape_fraction, b.escape_fraction)
+    assert np.array_equal(a.backface_fraction, b.backface_fraction)
+    assert (a.rays, a.method) == (b.rays, b.method)
+
+
+@pytest.mark.skipif(not HAVE_PIPELINE, reason="engine.pipeline is not on main yet")
+def test_row_block_files_are_the_rows_in_memory_and_a_retry_reuses_them(tmp_path):
+    """In process (no cluster): each block task writes its rows to the shared cache
+    directory and answers only the file's name; read back, a block equals the rows
+    computed in memory bit for bit; a retried block task finds its file and leaves it
+    untouched (not traced again, not rewritten); the geometry task assembles the files
+    into the unsplit matrix and removes them once the artefact is written."""
+    from pathlib import Path
+
+    from engine.cache import GeometryCache, geometry_key, load_form_factor_block
+    from engine.pipeline import build_geometry, form_factor_rows, geometry_patches
+    from engine.scene import Scene
+    from service.executors.dask import RUN_FILE, block_task, geometry_task
+
+    doc = small_room(settings={"seed": 5, "quality": "draft"})
+    sc = Scene.model_validate(doc)
+    st = sc.settings.resolved()
+    key = geometry_key(sc, st)
+    built = geometry_patches(sc, st)
+    n = built[0].n_patches
+    job_dir, cache_dir = tmp_path / "job", tmp_path / "cache"
+    job_dir.mkdir()
+    (job_dir / RUN_FILE).write_text("run")
+    args = (json.dumps(doc), built)
+    answers = [block_task(*args, b, 3, str(job_dir), "run", str(cache_dir), key) for b in range(3)]
+    assert [a["rows"] for a in answers] == [[0, n // 3], [n // 3, 2 * n // 3], [2 * n // 3, n]]
+    for a in answers:
+        path = Path(a["path"])
+        assert path.parent == cache_dir / "blocks" / key
+        _same_form_factors(
+            load_form_factor_block(path), form_factor_rows(sc, st, built[0], slice(*a["rows"]))
+        )
+    first = Path(answers[1]["path"])
+    before = first.stat().st_mtime_ns, first.read_bytes()
+    assert block_task(*args, 1, 3, str(job_dir), "run", str(cache_dir), key) == answers[1]
+    assert (first.stat().st_mtime_ns, first.read_bytes()) == before
+    done = geometry_task(json.dumps(doc), str(cache_dir), None, built, *reversed(answers))
+    assert done["built"] is True and done["blocks"] == 3, done
+    assert not (cache_dir / "blocks" / key).exists()
+    _same_form_factors(GeometryCache(cache_dir).get(key).form_factors, build_geometry(sc, st).form_factors)
 
 
 def test_item_task_of_a_superseded_run_publishes_nothing(tmp_path):
