@@ -373,7 +373,7 @@ def blocks_alone(doc: dict, pin: bool) -> list[tuple[str, float, float]]:
 def main() -> int:
     import distributed
 
-    from service.executors.dask import local_cluster
+    from service.executors.dask import BLOCKS_PER_WORKER, local_cluster
 
     ap = argparse.ArgumentParser()
     ap.add_argument(
@@ -393,7 +393,7 @@ def main() -> int:
     repeats = args.repeats or (1 if args.quick else 3)
     variants = args.variants or (10 if args.quick else 20)
     rays = args.rays or (128 if args.quick else None)
-    office_variants = args.office_variants or max(2, variants // 2)
+    office_variants = args.office_variants or (max(2, variants // 2) if args.quick else variants)
     bodies = {"small": study(variants, "small"), "office": study(office_variants, "office")}
     counts = {"small": variants, "office": office_variants}
     office_repeats = 1
@@ -461,7 +461,7 @@ def main() -> int:
                     )
                 )
                 print(f"Dask {n}: {which} study {studies[which][-1][2]:.2f} s", file=sys.stderr, flush=True)
-            for blocks in (0, 1) if n == 1 else (2,):
+            for blocks in (0, BLOCKS_PER_WORKER) if n == 1 else (BLOCKS_PER_WORKER * n,):
                 with distributed.Client(lc.scheduler_address, set_as_default=False) as cl:
                     before = cl.run(cpu_seconds)
                     wall, parts = build_on_dask(lc.scheduler_address, doc, blocks)
@@ -482,12 +482,13 @@ def main() -> int:
         return [
             f"## A {variants}-variant study: {STUDIES[which]}, one geometry (median of {runs})",
             "",
-            "| executor | wall [s] | vs local | per item [ms] | item tasks' own time [s] | geometry tasks [s] | rest [s] |",
-            "|---|---:|---:|---:|---:|---:|---:|",
+            "| executor | wall [s] | vs local | per item [ms] | item tasks' own time [s] | geometry tasks [s] | rest [s] | workers' CPU [s] |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|",
             *[
                 f"| {name} | {t:.2f} | {t / base:.2f} × | {1000 * t / variants:.0f} | "
                 + (f"{inside:.2f} | {geo:.2f} | {t - inside / n - geo:.2f} |" if inside else "— | — | — |")
-                for name, n, t, inside, geo in rows
+                + f" {cpu:.2f} |"
+                for name, n, t, inside, geo, cpu in rows
             ],
             "",
             f"Dask overhead at one worker: {100 * (rows[1][2] / base - 1):+.0f} % "

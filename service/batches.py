@@ -115,3 +115,33 @@ class GeometryGroups:
 
         scene = self._reuse(doc, ("surfaces", "sensors", "settings"))
         return geometry_key(scene, scene.settings.resolved()), scene
+
+
+def consecutive_tasks(costs_s: list[float], workers: int, target_s: float) -> list[list[int]]:
+    """Items ``0..n-1`` (estimated costs ``costs_s`` [s]) grouped into consecutive runs,
+    one task each: as many tasks as give each about ``target_s`` of work, at least one per
+    worker while there are items, at most one per item; the runs cut where the cumulative
+    cost crosses equal shares of the total, so the tasks carry about equal work. The
+    number of tasks is rounded up to a multiple of ``workers`` (each worker as many).
+
+    A task's fixed cost (scheduling, its attempt marker, its private directory:
+    benchmarks/SCALING.md) is then paid once per run of items, not once per item."""
+    n = len(costs_s)
+    if n == 0:
+        return []
+    total = float(sum(costs_s))
+    wanted = max(1, int(total // target_s)) if target_s > 0 else n
+    tasks = min(n, -(-wanted // max(1, workers)) * max(1, workers))  # a multiple of the workers
+    runs: list[list[int]] = []
+    start, cum = 0, 0.0
+    for k, c in enumerate(costs_s):
+        cum += c
+        left_items, left_tasks = n - (k + 1), tasks - len(runs) - 1
+        if left_tasks == 0:
+            break
+        # cut after k when its share is reached, or when the rest needs every item alone
+        if cum >= total * (len(runs) + 1) / tasks * (1 - 1e-9) or left_items == left_tasks:
+            runs.append(list(range(start, k + 1)))
+            start = k + 1
+    runs.append(list(range(start, n)))
+    return runs

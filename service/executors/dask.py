@@ -53,7 +53,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..batches import GeometryGroups
+from ..batches import GeometryGroups, consecutive_tasks
 from ..executor import Outcome, time_limit_problem
 from ..problems import problem
 
@@ -73,6 +73,16 @@ BLOCKS_PER_WORKER = 3
 blocks of equal patch counts cost unequal time (the 51k office's halves 9.9 and 12.2 s
 of CPU, benchmarks/results/dask.md), so each worker takes several and the one that
 finishes first takes the next; each block costs its own ray tracer (0.1 s at 51k)."""
+
+TASK_TARGET_S = 1.0
+"""Estimated work [s] an item task should carry at least (the cost model,
+service.progress.stage_plan, without the shared geometry): smaller items of one geometry
+go several to a task (service.batches.consecutive_tasks), so that Dask's fixed cost per
+task (about 15-20 ms with the attempt marker and private directory) is not paid per
+25 ms item."""
+
+DONE_DIR = ".done"
+"""``<run id>-<item index>.json``: the answer of an item this run has published."""
 
 CANCEL_FLAG = ".cancel"
 RUN_FILE = ".run"
@@ -350,7 +360,7 @@ def _publish(tmp: Path, dest: Path) -> None:
 
 
 def item_task(
-    item_json: str,
+    item_json: str | dict,
     index: int,
     geometry: dict | None = None,
     *,
@@ -370,13 +380,19 @@ def item_task(
     from ..worker import load_callable, run_task
 
     t0 = time.perf_counter()
-    item = json.loads(item_json)
-    item["scene"] = _WORKER_SCENES.scene(item["scene"])
+    c0 = time.process_time()
+    item = json.loads(item_json) if isinstance(item_json, str) else dict(item_json)
     root = Path(job_dir)
     where = _where()
     stop = _stopper(root, run_id)
     if superseded(root, run_id):
         return {"name": item["name"], "where": where, "error": None, "superseded": True, "seconds": 0.0}
+    done = root / DONE_DIR / f"{run_id}-{index}.json"
+    try:  # published by an earlier attempt of this run (its worker died later in the task)
+        return json.loads(done.read_text("utf-8"))
+    except (OSError, ValueError):
+        pass
+    item["scene"] = _WORKER_SCENES.scene(item["scene"])
     marks = root / ATTEMPTS_DIR
     marks.mkdir(parents=True, exist_ok=True)
     write_marker(marks / f"{index}-{uuid.uuid4().hex}.json", where)
@@ -408,7 +424,34 @@ def item_task(
         _publish(tmp, root / item["name"] if batch else root)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"name": item["name"], "where": where, "error": None, "seconds": time.perf_counter() - t0}
+    answer = {
+        "name": item["name"],
+        "where": where,
+        "error": None,
+        "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
+    }
+    done.parent.mkdir(exist_ok=True)
+    write_marker(done, answer)
+    return answer
+
+
+def items_task(items_json: str, indices: list[int], geometry: dict | None = None, **kw) -> list[dict]:
+    """Several consecutive items of a job (``items_json``: a JSON list of ``{"name",
+    "scene"}``, ``indices`` their places in the job) solved one after the other by
+    ``item_task``, one answer each. The batch stops at an item that fails or is
+    superseded, and before the next item once the job is cancelled. Re-run whole after
+    its worker died, it skips the items this run already published (``DONE_DIR``): each
+    item is published once per run."""
+    root = Path(kw["job_dir"])
+    out = []
+    for item, k in zip(json.loads(items_json), indices, strict=True):
+        if out and (root / CANCEL_FLAG).exists():
+            break
+        out.append(item_task(item, k, geometry, **kw))
+        if out[-1].get("error") is not None or out[-1].get("superseded"):
+            break
+    return out
 
 
 # ---------------------------------------------------------------- the service side
@@ -431,12 +474,14 @@ def local_cluster(n_workers: int, **kwargs):
     )
 
 
-def worker_lost_problem(name: str, detail: str) -> dict:
+def worker_lost_problem(label: str, detail: str) -> dict:
+    """The problem of a task (its items ``label``: their names, quoted) whose workers died
+    too many times."""
     return problem(
         500,
         "worker-lost",
         "Worker lost",
-        f"item {name!r}: the Dask workers running it died too many times "
+        f"item(s) {label}: the Dask workers running it died too many times "
         f"(the scheduler's distributed.scheduler.allowed-failures): {detail}",
     )
 
@@ -514,6 +559,38 @@ class DaskExecutor:
     def workers(self) -> int:
         """Workers of the cluster now."""
         return len(self.client.scheduler_info(n_workers=-1)["workers"])
+
+
+GEOMETRY_STAGES = ("patches", "form factors", "sensor rays")
+"""Stages of the cost model a Dask item does not pay: its geometry task built them."""
+
+
+def item_costs(items: list[dict]) -> list[float]:
+    """Estimated seconds of each item on a worker that has its geometry (the cost model,
+    service.progress.stage_plan, less ``GEOMETRY_STAGES``); items written the same but
+    for their materials share one estimate (variants of a study: one estimate). An item
+    whose scene cannot be read costs ``TASK_TARGET_S`` (a task of its own)."""
+    from engine.scene import Scene
+
+    from ..limits import estimate_work
+    from ..progress import stage_plan
+
+    memo: dict[str, float] = {}
+    out = []
+    for item in items:
+        doc = item["scene"]
+        if item.get("analysis", "point_in_time") == "annual":
+            out.append(TASK_TARGET_S)
+            continue
+        sig = json.dumps({k: v for k, v in doc.items() if k != "materials"}, sort_keys=True)
+        if sig not in memo:
+            try:
+                plan = stage_plan(estimate_work(Scene.model_validate(doc)))
+                memo[sig] = sum(s for name, s in plan.seconds if name not in GEOMETRY_STAGES)
+            except Exception:
+                memo[sig] = TASK_TARGET_S
+        out.append(memo[sig])
+    return out
 
 
 _WORKER_SCENES = GeometryGroups()
@@ -627,31 +704,43 @@ class DaskSlot:
         ]
         return [light, *sliced, *counts, schedule, *parts], {"annual": [light, schedule, *parts]}
 
-    def _submit(self, task: dict, job_dir: Path, run_id: str) -> tuple[list, list]:
-        """The geometry tasks (per distinct geometry) and one item task per item, the
-        items in one call."""
+    def _submit(self, task: dict, job_dir: Path, run_id: str) -> tuple[list, list, list[list[int]]]:
+        """The geometry tasks (per distinct geometry) and the item tasks, in one call: the
+        items of one geometry in consecutive runs of about ``TASK_TARGET_S`` of estimated
+        work each (``item_costs``), an annual item alone. Returns (geometry futures, item
+        task futures, the item indices of each item task)."""
         settings, client = self.ex.settings, self.ex.client
+        items = task["items"]
         geometry: dict[str, list] = {}
-        deps = []
+        deps: list = [None] * len(items)
+        groups: dict[str, list[int]] = defaultdict(list)  # runs within one dependency
         if settings.simulate == ENGINE_SIMULATE:
-            groups = GeometryGroups()
-            for k, item in enumerate(task["items"]):
+            grouping = GeometryGroups()
+            for k, item in enumerate(items):
                 if item.get("analysis", "point_in_time") == "annual":
-                    geometry[f"annual-{k}"], dep = self.annual_tasks(item, k, job_dir, run_id)
-                    deps.append(dep)
+                    geometry[f"annual-{k}"], deps[k] = self.annual_tasks(item, k, job_dir, run_id)
+                    groups[f"annual-{k}"].append(k)
                     continue
-                gkey, scene = groups.key(item["scene"])
+                gkey, scene = grouping.key(item["scene"])
                 if gkey not in geometry:
                     geometry[gkey] = self.geometry_tasks(item["scene"], scene, gkey, task, job_dir, run_id)
-                deps.append(geometry[gkey][-1])
+                deps[k] = geometry[gkey][-1]
+                groups[gkey].append(k)
         else:
-            deps = [None] * len(task["items"])
-        items = client.map(
-            item_task,
-            [json.dumps(it) for it in task["items"]],
-            range(len(task["items"])),
-            deps,
-            key=[f"heliodon-item-{run_id}-{k}" for k in range(len(task["items"]))],
+            groups["all"] = list(range(len(items)))
+        costs = item_costs(items)
+        workers = max(1, self.ex.workers()) if len(items) > 1 else 1
+        runs = [
+            [members[j] for j in run]
+            for members in groups.values()
+            for run in consecutive_tasks([costs[k] for k in members], workers, TASK_TARGET_S)
+        ]
+        futures = client.map(
+            items_task,
+            [json.dumps([items[k] for k in run]) for run in runs],
+            runs,
+            [deps[run[0]] for run in runs],
+            key=[f"heliodon-items-{run_id}-{run[0]}" for run in runs],
             job_dir=str(job_dir),
             run_id=run_id,
             batch=task["batch"],
@@ -659,7 +748,7 @@ class DaskSlot:
             simulate_spec=settings.simulate,
             cache_dir=str(self.ex.cache_dir),
         )
-        return [f for fs in geometry.values() for f in fs], items
+        return [f for fs in geometry.values() for f in fs], futures, runs
 
     def run(
         self,
@@ -677,9 +766,10 @@ class DaskSlot:
         (job_dir / RUN_FILE).write_text(run_id, "utf-8")
         names = [it["name"] for it in task["items"]]
         m = self.ex.metrics
-        geo, items = self._submit(task, job_dir, run_id)
+        geo, items, runs = self._submit(task, job_dir, run_id)
         m.dask_tasks_running.inc(len(items))
         pending = dict(enumerate(items))
+        n_done = 0
         final: dict[int, dict] = {}
         outcome = Outcome("failed", executor="dask")
         deadline = time.monotonic() + time_limit_s
@@ -690,19 +780,21 @@ class DaskSlot:
                         wait(list(pending.values()), timeout=WAIT_S, return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     pass
-                done = [k for k, f in pending.items() if f.done()]
-                for k, res in zip(done, self._results([pending[k] for k in done], names, done), strict=True):
-                    del pending[k]
+                done = [t for t, f in pending.items() if f.done()]
+                answers = self._results([pending[t] for t in done], names, [runs[t] for t in done])
+                for t, task_answers in zip(done, answers, strict=True):
+                    del pending[t]
                     m.dask_tasks_running.dec()
-                    if "where" in res:
-                        final[k] = res["where"]
-                        m.dask_task_seconds.observe(res["seconds"])
-                    if res.get("error") is not None:
-                        outcome.error = res["error"]
-                        return outcome
+                    for k, res in zip(runs[t], task_answers, strict=False):
+                        if "where" in res:
+                            final[k] = res["where"]
+                            m.dask_task_seconds.observe(res["seconds"])
+                        if res.get("error") is not None:
+                            outcome.error = res["error"]
+                            return outcome
+                    n_done += len(runs[t])
                 if pending and on_progress is not None and done:
-                    n_done = len(items) - len(pending)
-                    on_progress("items", 0.99 * n_done / len(items), n_done)
+                    on_progress("items", 0.99 * n_done / len(names), n_done)
                 if not pending:
                     break
                 if should_cancel():
@@ -718,7 +810,7 @@ class DaskSlot:
                 (job_dir / CANCEL_FLAG).touch()
                 m.dask_tasks_running.dec(len(pending))
                 self.ex.client.cancel(list(pending.values()), force=True)
-            outcome.note, outcome.placement = self._account(job_dir, names, geo, final)
+            outcome.note, outcome.placement = self._account(job_dir, names, geo, final, len(runs))
             if not pending:
                 for stale in job_dir.glob(".tmp-*"):
                     shutil.rmtree(stale, ignore_errors=True)
@@ -726,30 +818,32 @@ class DaskSlot:
             for f in items:
                 f.release()
 
-    def _results(self, futures: list, names: list[str], index: list[int]) -> list[dict]:
-        """The answers of ended item tasks: those that finished in one gather, the others
-        (worker lost, a task that raised) as problems."""
+    def _results(self, futures: list, names: list[str], runs: list[list[int]]) -> list[list[dict]]:
+        """The answers of ended item tasks, a list per task: those that finished in one
+        gather, the others (worker lost, a task that raised) as one problem naming the
+        task's items."""
         from distributed import KilledWorker
 
         finished = [f for f in futures if f.status == "finished"]
         got = iter(self.ex.client.gather(finished) if finished else [])
         out = []
-        for f, k in zip(futures, index, strict=True):
+        for f, run in zip(futures, runs, strict=True):
             if f.status == "finished":
                 out.append(next(got))
                 continue
+            label = ", ".join(repr(names[k]) for k in run)
             try:
                 f.result()
                 raise RuntimeError(f"task in state {f.status}")
             except KilledWorker as exc:
-                out.append({"error": worker_lost_problem(names[k], str(exc))})
+                out.append([{"error": worker_lost_problem(label, str(exc))}])
             except Exception as exc:  # a task that raised: a bug on the worker's side
-                detail = f"item {names[k]!r}: {type(exc).__name__}"
-                out.append({"error": problem(500, "internal", "Internal error", detail)})
+                detail = f"item(s) {label}: {type(exc).__name__}"
+                out.append([{"error": problem(500, "internal", "Internal error", detail)}])
         return out
 
     def _account(
-        self, job_dir: Path, names: list[str], geo: list, final: dict[int, dict]
+        self, job_dir: Path, names: list[str], geo: list, final: dict[int, dict], tasks: int
     ) -> tuple[str, list]:
         """Retries and builds into /metrics; the job's note and placement (where each item
         ran, attempts)."""
@@ -781,7 +875,7 @@ class DaskSlot:
                 f"attempt(s), {annual_retries} retried; "
             )
         note = (
-            f"ran on Dask: {len(names)} item task(s), {attempts} attempt(s), "
+            f"ran on Dask: {len(names)} item(s) in {tasks} task(s), {attempts} attempt(s), "
             f"{retries - annual_retries} retried, "
             f"{builds} geometry build(s) ({blocks} form-factor row block(s)); {split}{where}"
         )[:2000]

@@ -134,6 +134,9 @@ def test_same_numbers_as_local_and_geometry_built_once(cluster, tmp_path):
     # one geometry for both jobs (same surfaces, sensors and ray settings): the single job
     # built it, the batch found it in the shared cache; no item ever built it itself
     assert "1 geometry build(s)" in notes[0] and "0 geometry build(s)" in notes[1], notes
+    # the batch's items were grouped by their estimated cost (3 × 0.17 s at draft: one
+    # task per worker), and still equal the local executor's above
+    assert "3 item(s) in 2 task(s)" in notes[1], notes
     assert "heliodon_dask_geometry_builds_total 1.0" in metrics
     assert len(list((tmp_path / "dask" / "geometry-cache").glob("*.npz"))) == 1
     for item in results["dask"][1]:
@@ -177,6 +180,52 @@ def test_worker_killed_mid_study_is_retried_elsewhere(cluster, tmp_path):
         assert "heliodon_dask_task_retries_total 1.0" in metrics
         assert "heliodon_dask_tasks_running 0.0" in metrics
         assert "heliodon_dask_task_duration_seconds_count 6.0" in metrics  # the 6 that answered
+
+
+def test_worker_killed_after_publishing_part_of_its_batch_reruns_only_the_rest(cluster, tmp_path):
+    """Six 1 s items in two tasks of three (their estimated cost is small): the worker of
+    a task is SIGKILLed once that task has published its first item. The task runs again
+    elsewhere and skips the item already published by this run: every item present
+    once, the published one attempted once, the one that was running twice (7 attempts)."""
+    with dask_app(cluster, tmp_path) as c:
+        job = submit(c, study("sleep:1", 6))
+        job_dir = tmp_path / "artifacts" / job["id"]
+        end = time.monotonic() + 60
+        while not (
+            done := sorted((job_dir / ".done").glob("*.json")) if (job_dir / ".done").exists() else []
+        ):
+            assert time.monotonic() < end, "no item published"
+            time.sleep(0.02)
+        first = json.loads(done[0].read_text())
+        os.kill(first["where"]["pid"], signal.SIGKILL)
+        out = wait_for(c, job["id"], AUTH_A, timeout_s=90)
+        assert out["state"] == "succeeded", out
+        assert "6 item(s) in 2 task(s)" in out["note"], out["note"]
+        items = c.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"]
+        assert [i["name"] for i in items] == [f"v{k}" for k in range(6)]
+        for k in range(6):
+            assert len(list((job_dir / f"v{k}").glob("result.json"))) == 1
+        placed = {p["item"]: p for p in out["placement"]}
+        assert placed[first["name"]]["attempts"] == 1  # published before the kill: not run again
+        assert placed[first["name"]]["pid"] == first["where"]["pid"]
+        assert sorted(p["attempts"] for p in placed.values()) == [1, 1, 1, 1, 1, 2]
+        assert "7 attempt(s), 1 retried" in out["note"], out["note"]
+
+
+def test_items_grouped_into_tasks_by_estimated_cost():
+    """service.batches.consecutive_tasks: consecutive runs of about equal estimated work,
+    at least one per worker, a multiple of the workers, never more tasks than items."""
+    from service.batches import consecutive_tasks
+
+    assert consecutive_tasks([0.03] * 20, 2, 1.0) == [list(range(10)), list(range(10, 20))]
+    assert consecutive_tasks([0.2] * 20, 2, 1.0) == [list(range(5 * j, 5 * j + 5)) for j in range(4)]
+    assert consecutive_tasks([3.0] * 4, 2, 1.0) == [[0], [1], [2], [3]]  # heavy items alone
+    assert consecutive_tasks([0.1] * 3, 4, 1.0) == [[0], [1], [2]]  # more workers than items
+    assert consecutive_tasks([0.04] * 20, 1, 1.0) == [list(range(20))]  # 0.8 s: one task
+    assert consecutive_tasks([0.1] * 20, 1, 1.0) == [list(range(10)), list(range(10, 20))]
+    # unequal costs: cut where the cumulative cost crosses half the total (3 + 1 + 1 | 5)
+    assert consecutive_tasks([3.0, 1.0, 1.0, 5.0], 2, 4.0) == [[0, 1, 2], [3]]
+    assert consecutive_tasks([], 2, 1.0) == []
 
 
 def test_task_killing_every_worker_fails_with_a_reason(cluster, tmp_path):
