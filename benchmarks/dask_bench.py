@@ -409,7 +409,7 @@ def main() -> int:
             return {"executor": "local", "job_workers": 1}
         kw = {"executor": "dask", "dask_address": address, "job_workers": 1}
         if which == "office":  # its geometry in one row block per worker (3,100 patches)
-            kw |= {"dask_split_patches": 1000, "dask_form_factor_blocks": n}
+            kw |= {"dask_split_patches": 1000, "dask_form_factor_blocks": BLOCKS_PER_WORKER * n}
         return kw
 
     studies = {

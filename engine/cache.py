@@ -187,34 +187,54 @@ def _write_npz(arrays: dict[str, np.ndarray], path: Path) -> None:
         raise
 
 
+BLOCK_ARRAYS = ("escape", "back", "ff.data", "ff.indices", "ff.indptr", "ff.shape")
+"""The arrays of a row-block directory (``.npy`` each); ``ff.transmitted.*`` when it has them."""
+
+
 def save_form_factor_block(ff: FormFactors, path: Path) -> None:
     """One row block of form factors (``hemisphere_form_factors(..., rows=)``: its rows
-    only, every column) to ``path`` (.npz, arrays only) atomically. A block is a pure
-    function of the scene and its rows, so writing it again (a retried task) writes the
-    same bytes."""
-    arrays: dict[str, np.ndarray] = {
-        "escape": ff.escape_fraction,
-        "back": ff.backface_fraction,
-        "meta": np.frombuffer(json.dumps({"rays": ff.rays, "method": ff.method}).encode(), dtype=np.uint8),
-    }
+    only, every column) to the directory ``path``: one ``.npy`` per array (so a reader can
+    map them instead of reading them into fresh memory) and ``meta.json``, written in a
+    directory beside it and renamed into place, so the block is there whole or not at
+    all. A block is a pure function of the scene and its rows: when another attempt has
+    put it there first, this copy (the same bytes) is dropped."""
+    arrays: dict[str, np.ndarray] = {"escape": ff.escape_fraction, "back": ff.backface_fraction}
     _put_csr(arrays, "ff", ff.matrix)
     if ff.transmitted is not None:
         _put_csr(arrays, "ff.transmitted", ff.transmitted)
-    _write_npz(arrays, path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
+    try:
+        for name, a in arrays.items():
+            np.save(tmp / f"{name}.npy", np.ascontiguousarray(a), allow_pickle=False)
+        (tmp / "meta.json").write_text(json.dumps({"rays": ff.rays, "method": ff.method}), "utf-8")
+        try:
+            os.replace(tmp, path)
+        except OSError:  # another attempt's block is there already (a non-empty directory)
+            if not path.is_dir():
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def load_form_factor_block(path: Path) -> FormFactors:
-    """A row block written by ``save_form_factor_block``."""
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(bytes(z["meta"]).decode())
-        return FormFactors(
-            _get_csr(z, "ff"),
-            z["escape"],
-            z["back"],
-            meta["rays"],
-            meta["method"],
-            _get_csr(z, "ff.transmitted") if "ff.transmitted.shape" in z else None,
-        )
+    """A row block written by ``save_form_factor_block``, its arrays mapped from the files
+    (read-only; pages come from the file when touched, nothing is copied here)."""
+    meta = json.loads((path / "meta.json").read_text("utf-8"))
+    names = [*BLOCK_ARRAYS] + (
+        [f"ff.transmitted.{k}" for k in ("data", "indices", "indptr", "shape")]
+        if (path / "ff.transmitted.shape.npy").exists()
+        else []
+    )
+    z = {name: np.load(path / f"{name}.npy", mmap_mode="r", allow_pickle=False) for name in names}
+    return FormFactors(
+        _get_csr(z, "ff"),
+        z["escape"],
+        z["back"],
+        meta["rays"],
+        meta["method"],
+        _get_csr(z, "ff.transmitted") if "ff.transmitted.shape" in z else None,
+    )
 
 
 def load_artefact(path: Path) -> GeometryArtefact:
@@ -302,11 +322,12 @@ class GeometryCache:
             save_artefact(art, path)
 
     def block_path(self, key: str, block: int, blocks: int) -> Path:
-        """Where row block ``block`` of ``blocks`` of the artefact ``key``'s form factors is
-        kept while the artefact is built (``save_form_factor_block``); needs a directory."""
+        """The directory where row block ``block`` of ``blocks`` of the artefact ``key``'s
+        form factors is kept while the artefact is built (``save_form_factor_block``);
+        needs a cache directory."""
         if self.directory is None:
             raise ValueError("row-block files need a cache directory")
-        return self.directory / "blocks" / key / f"{block:05d}-of-{blocks:05d}.npz"
+        return self.directory / "blocks" / key / f"{block:05d}-of-{blocks:05d}"
 
     def drop_blocks(self, key: str) -> None:
         """Remove the artefact ``key``'s row-block files (once the artefact is written)."""

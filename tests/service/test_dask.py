@@ -395,9 +395,15 @@ def test_row_block_files_are_the_rows_in_memory_and_a_retry_reuses_them(tmp_path
             load_form_factor_block(path), form_factor_rows(sc, st, built[0], slice(*a["rows"]))
         )
     first = Path(answers[1]["path"])
-    before = first.stat().st_mtime_ns, first.read_bytes()
+
+    def files() -> dict:
+        return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(first.iterdir())}
+
+    before = first.stat().st_mtime_ns, files()
+    assert "ff.data.npy" in before[1] and "ff.transmitted.data.npy" in before[1]
     assert block_task(*args, 1, 3, str(job_dir), "run", str(cache_dir), key) == answers[1]
-    assert (first.stat().st_mtime_ns, first.read_bytes()) == before
+    assert (first.stat().st_mtime_ns, files()) == before
+    assert [p.name for p in first.parent.iterdir() if p.name.startswith(".")] == []  # no leftovers
     done = geometry_task(json.dumps(doc), str(cache_dir), None, built, *reversed(answers))
     assert done["built"] is True and done["blocks"] == 3, done
     assert not (cache_dir / "blocks" / key).exists()
