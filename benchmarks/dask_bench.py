@@ -3,15 +3,19 @@
     python benchmarks/dask_bench.py [--quick] [--repeats 3] [--variants 20] [--rays N] [--no-pin]
 
 1. **Two studies** of ``--variants`` wall reflectances, one geometry each: the small
-   example room (draft, seed 0: 33 ms items, the fixed per-item cost) and
-   examples/sidelit_office.json at its own default quality (a realistic item); on the local
-   executor (one worker process) and on Dask with one and two workers (the office's
-   geometry built in one row block per worker). Wall time from the POST to the job's success, service and cluster
-   started and warmed by a job of another geometry; median of ``--repeats``, each on a
-   fresh data directory (so a fresh geometry cache). The Dask rows split the wall time
-   into the item tasks' own time on their workers (/metrics'
-   ``heliodon_dask_task_duration_seconds_sum``) and the rest (scheduling, transfers, the
-   geometry task, the service's own work).
+   example room (draft, seed 0: 25-33 ms items, the fixed per-item cost) and
+   examples/sidelit_office.json at its own default quality (a realistic item: 2.8 s of
+   CPU, pictures included); on the local executor (one worker process) and on Dask with
+   one and two workers (the office's geometry in three row blocks per worker; the items
+   grouped into tasks by their estimated cost, service.batches.consecutive_tasks). Wall
+   time: the job record's, submission to end (the client polls every ``POLL_S``); service
+   and cluster started, and every worker warmed by a solve with its files (pictures
+   included); median of ``--repeats``, each on a fresh data directory (so a fresh
+   geometry cache). The Dask rows split the wall time into the item tasks' own time on
+   their workers (/metrics' ``heliodon_dask_task_duration_seconds_sum``) and the rest
+   (scheduling, transfers, the geometry task, the service's own work); every row has the
+   CPU time the worker processes used during the study (all of them, and the busiest):
+   on a loaded machine, where wall time shows contention, CPU time still shows the work.
 2. **A 50k-patch form-factor build** (``benchmarks/engine_bench.py``'s furnished office at
    ``patch_size_m`` 0.076, its own rays per patch unless ``--rays``): the geometry artefact
    built in one process (what the local executor's worker does), as one Dask task, and in
@@ -27,8 +31,9 @@ on a cluster of one-core workers, and two workers on this 2-core machine are two
 unpinned, one worker's ray tracer would already use both cores (``--no-pin`` leaves them
 so: on a heavily loaded machine a pinned worker cannot move to a free core).
 
-``--quick`` (1 run, 10 variants, 128 rays per patch for the 50k build) is for a loaded
-machine; the full run is for an idle one. Written to benchmarks/results/dask.md with the
+``--quick`` (1 run, 10 variants, 5 of the office, 128 rays per patch for the 50k build)
+is for a loaded machine; the full run (20 variants of each study, 3 runs of the small
+one, 1 of the office; about 7 minutes idle) is for an idle one. Written to benchmarks/results/dask.md with the
 load average before and after: figures from a shared, loaded machine must be re-run on an
 idle one before they are quoted.
 """
@@ -178,10 +183,10 @@ def workers_cpu(settings, jobs: list) -> dict:
         return cl.run(cpu_seconds)
 
 
-def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, float, float]:
+def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, float, float, float]:
     """(wall time [s] of one study (its job record: submission to end), its item tasks' own
     time on Dask workers [s], its geometry tasks' compute time [s] (Dask's task stream),
-    the CPU time [s] every worker process used during it)."""
+    the CPU time [s] the worker processes used during it, all of them and the busiest)."""
     from fastapi.testclient import TestClient
 
     from service.core.config import ServiceSettings
@@ -198,7 +203,8 @@ def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, f
             before, start, cpu0 = task_seconds(c), time.time(), workers_cpu(settings, jobs)
             wall = finish(c, body)
             inside, cpu1 = task_seconds(c) - before, workers_cpu(settings, jobs)
-    return wall, inside, geometry_seconds(settings, start), sum(cpu1[w] - cpu0[w] for w in cpu1)
+    used = [cpu1[w] - cpu0[w] for w in cpu1]
+    return wall, inside, geometry_seconds(settings, start), sum(used), max(used)
 
 
 def geometry_seconds(settings, start: float) -> float:
@@ -280,9 +286,6 @@ def build_on_dask(address: str, doc: dict, blocks: int) -> tuple[float, dict]:
                 doc, scene, geometry_key(scene, scene.settings.resolved()), {"limits": None}, job_dir, "bench"
             )
             answer = futures[-1].result()
-            print(
-                f"geometry task stages [wall s, CPU s]: {answer.get('stages')}", file=sys.stderr, flush=True
-            )
             wall = time.perf_counter() - t
             if not answer.get("built"):
                 raise SystemExit(f"geometry not built: {answer}")
@@ -297,7 +300,7 @@ def build_on_dask(address: str, doc: dict, blocks: int) -> tuple[float, dict]:
         for ss in rec["startstops"]:
             name = kind if ss["action"] == "compute" else ss["action"]
             parts[name] = max(parts.get(name, 0.0), ss["stop"] - ss["start"])  # the longest of each kind
-    return wall, parts
+    return wall, parts | {f"{k} (CPU)": v[1] for k, v in answer.get("stages", {}).items()}
 
 
 # ------------------------------------------------------------------ CPU and threads
@@ -408,7 +411,7 @@ def main() -> int:
         if address is None:
             return {"executor": "local", "job_workers": 1}
         kw = {"executor": "dask", "dask_address": address, "job_workers": 1}
-        if which == "office":  # its geometry in one row block per worker (3,100 patches)
+        if which == "office":  # its geometry in row blocks (3,100 patches)
             kw |= {"dask_split_patches": 1000, "dask_form_factor_blocks": BLOCKS_PER_WORKER * n}
         return kw
 
@@ -482,18 +485,22 @@ def main() -> int:
         return [
             f"## A {variants}-variant study: {STUDIES[which]}, one geometry (median of {runs})",
             "",
-            "| executor | wall [s] | vs local | per item [ms] | item tasks' own time [s] | geometry tasks [s] | rest [s] | workers' CPU [s] |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|",
+            "| executor | wall [s] | vs local | per item [ms] | item tasks' own time [s] | geometry tasks [s] | rest [s] | workers' CPU [s] | busiest worker's CPU [s] |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
             *[
                 f"| {name} | {t:.2f} | {t / base:.2f} × | {1000 * t / variants:.0f} | "
                 + (f"{inside:.2f} | {geo:.2f} | {t - inside / n - geo:.2f} |" if inside else "— | — | — |")
-                + f" {cpu:.2f} |"
-                for name, n, t, inside, geo, cpu in rows
+                + f" {cpu:.2f} | {busiest:.2f} |"
+                for name, n, t, inside, geo, cpu, busiest in rows
             ],
             "",
             f"Dask overhead at one worker: {100 * (rows[1][2] / base - 1):+.0f} % "
             f"({1000 * (rows[1][2] - base) / variants:+.0f} ms per item; target < 10 %). "
-            f"Speed-up from one Dask worker to two: {rows[1][2] / rows[2][2]:.2f} × (target ≥ 1.7 ×).",
+            f"Speed-up from one Dask worker to two: {rows[1][2] / rows[2][2]:.2f} × (target ≥ 1.7 ×). "
+            f"In CPU time (what a loaded machine cannot hide): the busiest of two workers used "
+            f"{rows[2][6]:.2f} s against {rows[1][5]:.2f} s for one, {rows[1][5] / rows[2][6]:.2f} × "
+            f"(the wall-time speed-up an idle machine would give if nothing waited); one "
+            f"Dask worker used {100 * (rows[1][5] / rows[0][5] - 1):+.0f} % of the local worker's CPU.",
             "",
         ]
 
@@ -521,7 +528,9 @@ def main() -> int:
         "their compute time (Dask's task stream); rest = wall − own time ÷ workers − geometry: "
         "scheduling, transfers, the service's own work. The local executor runs a study in one "
         "worker process, so a second local worker does not speed up one study. The office "
-        "study's geometry is built on Dask in one row block per worker (dask_split_patches 1000).",
+        "study's geometry is built on Dask in three row blocks per worker (dask_split_patches "
+        "1000). Workers' CPU: the CPU time of the worker processes during the study (the local "
+        "executor's job worker; every Dask worker, its own threads included).",
         "",
         *study_lines("small"),
         *study_lines("office"),
@@ -545,7 +554,8 @@ def main() -> int:
             for name, t, parts, cpu in builds
         ],
         "",
-        f"Speed-up from one worker to two (row blocks): {builds[2][1] / builds[3][1]:.2f} ×; "
+        f"Speed-up from one worker to two (row blocks): {builds[2][1] / builds[3][1]:.2f} ×; in CPU "
+        f"time, the busier of two workers against one: {sum(builds[2][3].values()) / max(builds[3][3].values()):.2f} ×; "
         f"Dask's one-task build against one process: {100 * (builds[1][1] / builds[0][1] - 1):+.0f} %.",
         "",
         "### One row block's rays outside Dask (engine.pipeline.form_factor_rows)",
