@@ -13,6 +13,12 @@ x-heliodon: &heliodon
     HELIODON_CACHE_DIR: /data/geometry-cache
     # a task whose worker dies is re-run elsewhere at most this many times
     DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES: "3"
+    # a worker's own housekeeping, less often (service/executors/dask.py, QUIET_WORKER):
+    # at Dask's defaults it took about 15 % of a one-thread worker's CPU
+    DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
+    DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL: "1s"
+    DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL: "1s"
+    DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL: "2s"
 
 services:
   db:

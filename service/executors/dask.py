@@ -457,21 +457,38 @@ def items_task(items_json: str, indices: list[int], geometry: dict | None = None
 # ---------------------------------------------------------------- the service side
 
 
+QUIET_WORKER = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+"""Dask settings for workers that spend their CPU on tasks: no statistical profiler (a
+stack sample every 10 ms), the event loop's tick every second (20 ms by default), the
+memory and system monitors every 1-2 s (100-500 ms). At Dask's defaults a one-thread
+worker's own threads used 0.71-0.78 s of CPU per 5 s of a task's, with these 0.19-0.23 s
+(measured in a pinned worker, load 8-12; benchmarks/SCALING.md). docker-compose.yml sets
+them on its workers (``DASK_DISTRIBUTED__...`` variables); set them on an existing cluster."""
+
+
 def local_cluster(n_workers: int, **kwargs):
     """A ``distributed.LocalCluster`` on this machine (tests, benchmarks): ``n_workers``
-    single-threaded worker processes on 127.0.0.1, dynamic ports, no dashboard."""
+    single-threaded worker processes on 127.0.0.1, dynamic ports, no dashboard, the
+    workers configured with ``QUIET_WORKER``."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(
-        n_workers=n_workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        scheduler_port=0,
-        dashboard_address=None,
-        silence_logs=40,
-        **kwargs,
-    )
+    with dask.config.set(QUIET_WORKER):  # the workers' processes take the config of now
+        return LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address=None,
+            silence_logs=40,
+            **kwargs,
+        )
 
 
 def worker_lost_problem(label: str, detail: str) -> dict:
