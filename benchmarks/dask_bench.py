@@ -504,9 +504,20 @@ def main() -> int:
             "",
         ]
 
+    loaded = max(*load_before, *load_after) > (os.cpu_count() or 1)
     lines = [
         "# The Dask executor against the local one (benchmarks/dask_bench.py)",
         "",
+        *(
+            [
+                "**Measured on a loaded machine** (load average above the CPUs, below): the wall "
+                "times and their ratios show contention, not the executor; read the CPU columns, "
+                "and re-run idle (`python benchmarks/dask_bench.py`) before quoting a ratio.",
+                "",
+            ]
+            if loaded
+            else []
+        ),
         f"Mode: {'--quick' if args.quick else 'full'}; median of {repeats} run(s). Load average (1, 5, 15 min) "
         f"before {tuple(round(x, 2) for x in load_before)}, after {tuple(round(x, 2) for x in load_after)}, "
         f"on {os.cpu_count()} CPUs (a shared machine when the load is above the CPUs: re-run on an idle "
