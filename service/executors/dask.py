@@ -809,6 +809,11 @@ class DaskSlot:
                         if res.get("error") is not None:
                             outcome.error = res["error"]
                             return outcome
+                    if len(task_answers) < len(runs[t]) or any(r.get("superseded") for r in task_answers):
+                        outcome.error = problem(  # stopped by a cancel flag or another run
+                            500, "internal", "Internal error", "an item task stopped before its items"
+                        )
+                        return outcome
                     n_done += len(runs[t])
                 if pending and on_progress is not None and done:
                     on_progress("items", 0.99 * n_done / len(names), n_done)
