@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import __version__
-from .formfactors import FormFactors
+from .formfactors import FormFactors, assemble_row_blocks
 from .geometry import PlaneFrame
 from .patches import Element, PatchSet
 from .rays import RayTracer
@@ -122,17 +122,21 @@ def _get_csr(arrays, prefix: str) -> sp.csr_matrix:
     )
 
 
-def save_artefact(art: GeometryArtefact, path: Path) -> None:
-    """Write the artefact to ``path`` (.npz) atomically."""
+def save_artefact(art: GeometryArtefact, path: Path, ff_blocks: list[Path] | None = None) -> None:
+    """Write the artefact to ``path`` (.npz) atomically. ``ff_blocks``: the row-block
+    directories (``save_form_factor_block``, in row order, beside ``path`` or below it)
+    its form factors were assembled from; the form factors are then not written again,
+    the artefact names the blocks and ``load_artefact`` stacks them."""
     arrays: dict[str, np.ndarray] = {}
     for f_ in fields(PatchSet):
         if f_.name != "elements":
             arrays[f"patches.{f_.name}"] = getattr(art.patches, f_.name)
-    _put_csr(arrays, "ff", art.form_factors.matrix)
-    arrays["ff.escape"] = art.form_factors.escape_fraction
-    arrays["ff.back"] = art.form_factors.backface_fraction
-    if art.form_factors.transmitted is not None:
-        _put_csr(arrays, "ff.transmitted", art.form_factors.transmitted)
+    if ff_blocks is None:
+        _put_csr(arrays, "ff", art.form_factors.matrix)
+        arrays["ff.escape"] = art.form_factors.escape_fraction
+        arrays["ff.back"] = art.form_factors.backface_fraction
+        if art.form_factors.transmitted is not None:
+            _put_csr(arrays, "ff.transmitted", art.form_factors.transmitted)
     _put_csr(arrays, "gather", art.gather.weights)
     arrays["gather.escape"] = art.gather.escape_fraction
     if art.gather.via_weights is not None:
@@ -150,6 +154,9 @@ def save_artefact(art: GeometryArtefact, path: Path) -> None:
             for e in art.patches.elements
         ],
         "ff": {"rays": art.form_factors.rays, "method": art.form_factors.method},
+        "ff_blocks": None
+        if ff_blocks is None
+        else [p.relative_to(path.parent).as_posix() for p in ff_blocks],
         "gather_rays": art.gather.rays_per_sensor,
         "layouts": [],
         "build_seconds": art.build_seconds,
@@ -252,14 +259,23 @@ def load_artefact(path: Path) -> GeometryArtefact:
             **{f.name: z[f"patches.{f.name}"] for f in fields(PatchSet) if f.name != "elements"},
             elements=elements,
         )
-        ff = FormFactors(
-            _get_csr(z, "ff"),
-            z["ff.escape"],
-            z["ff.back"],
-            meta["ff"]["rays"],
-            meta["ff"]["method"],
-            _get_csr(z, "ff.transmitted") if "ff.transmitted.shape" in z else None,
-        )
+        if meta.get("ff_blocks"):
+            ff = assemble_row_blocks(load_form_factor_block(path.parent / b) for b in meta["ff_blocks"])
+            if (ff.rays, ff.method, ff.matrix.shape[0]) != (
+                meta["ff"]["rays"],
+                meta["ff"]["method"],
+                patches.n_patches,
+            ):
+                raise ValueError(f"row blocks of {path.name} do not match it")
+        else:
+            ff = FormFactors(
+                _get_csr(z, "ff"),
+                z["ff.escape"],
+                z["ff.back"],
+                meta["ff"]["rays"],
+                meta["ff"]["method"],
+                _get_csr(z, "ff.transmitted") if "ff.transmitted.shape" in z else None,
+            )
         gather = Gather(
             _get_csr(z, "gather"),
             z["gather.escape"],
@@ -315,11 +331,14 @@ class GeometryCache:
         self.misses += 1
         return None
 
-    def put(self, art: GeometryArtefact) -> None:
+    def put(self, art: GeometryArtefact, ff_blocks: list[Path] | None = None) -> None:
+        """Keep ``art`` (and write it, given a directory); ``ff_blocks``: the row-block
+        directories its form factors came from (``save_artefact``), kept as its form
+        factors on disk."""
         self._remember(art)
         path = self._path(art.key)
         if path is not None:
-            save_artefact(art, path)
+            save_artefact(art, path, ff_blocks)
 
     def block_path(self, key: str, block: int, blocks: int) -> Path:
         """The directory where row block ``block`` of ``blocks`` of the artefact ``key``'s
@@ -328,11 +347,6 @@ class GeometryCache:
         if self.directory is None:
             raise ValueError("row-block files need a cache directory")
         return self.directory / "blocks" / key / f"{block:05d}-of-{blocks:05d}"
-
-    def drop_blocks(self, key: str) -> None:
-        """Remove the artefact ``key``'s row-block files (once the artefact is written)."""
-        if self.directory is not None:
-            shutil.rmtree(self.directory / "blocks" / key, ignore_errors=True)
 
     def get_extra(self, key: str):
         """A derived, in-memory-only item (direct light, the arrival operator) or None."""

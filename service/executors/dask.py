@@ -12,7 +12,13 @@ artifacts (``<data_dir>/artifacts``) and the geometry cache (``HELIODON_CACHE_DI
   patches or more (hemisphere form factors) is built as one patches task, B independent
   row-block tasks (``engine.pipeline.form_factor_rows``: rays seeded per patch, so the
   matrix is bit for bit the same for any B) and the geometry task, which assembles them
-  (``engine.formfactors.assemble_row_blocks``) and writes the artefact once.
+  (``engine.formfactors.assemble_row_blocks``) and writes the artefact once. Each block
+  task writes its rows to the shared cache directory and hands on only their place (no
+  block travels through Dask); the artefact keeps the blocks as its form factors on
+  disk (``engine.cache.save_artefact(ff_blocks=)``).
+- **Items per task.** The items of one geometry go in consecutive runs of about
+  ``TASK_TARGET_S`` of estimated work per task (service.batches.consecutive_tasks); a
+  task re-run after its worker died skips the items this run already published.
 - **Annual runs split by sensors.** An annual item is a light task (steps 1-2 of
   engine.annual.run: coefficients and sun, cached in the shared directory), per chunk of
   sensors an LM-83 counts task and an operated-light task (engine.annual.split), one
@@ -234,6 +240,7 @@ def geometry_task(scene_json: str, cache_dir: str, limits: dict | None, built=No
             stages[name] = [round(now[0] - t[0], 3), round(now[1] - t[1], 3)]
             t[:] = now
 
+        files = None
         if built is not None and blocks and all(b is not None for b in blocks):
             files = [Path(b["path"]) for b in sorted(blocks, key=lambda b: b["block"])]
             kw |= {
@@ -243,8 +250,7 @@ def geometry_task(scene_json: str, cache_dir: str, limits: dict | None, built=No
             lap("assemble")
         art = build_geometry(scene, settings, **kw)
         lap("build")
-        cache.put(art)
-        cache.drop_blocks(key)  # the artefact holds them now
+        cache.put(art, ff_blocks=files)  # the blocks stay: the artefact's form factors on disk
         lap("write")
     except Exception as exc:
         return {"key": None, "built": False, "blocks": 0, "where": where, "error": str(exc)}

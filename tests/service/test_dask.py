@@ -294,13 +294,13 @@ def test_dask_executor_needs_an_address(tmp_path):
         make_settings(tmp_path, executor="ray")
 
 
-def artefact_arrays(cache_dir) -> dict:
-    """The form-factor arrays of the one geometry artefact in a shared cache directory."""
+def artefact_entries(cache_dir) -> tuple:
+    """(path, array names, meta) of the one geometry artefact in a shared cache directory."""
     import numpy as np
 
     (path,) = cache_dir.glob("*.npz")
     with np.load(path) as z:
-        return {k: z[k] for k in z.files if k.startswith("ff.")}
+        return path, set(z.files), json.loads(bytes(z["meta"]).decode())
 
 
 @pytest.mark.skipif(not HAVE_PIPELINE, reason="engine.pipeline is not on main yet")
@@ -309,8 +309,7 @@ def test_form_factors_in_1_2_3_row_blocks_are_the_whole_matrix(cluster, tmp_path
     assembling geometry task. The matrix (data, indices, pointers), the escape, back-face
     and transmitted parts equal the unsplit build's exactly, and the job's result equals
     the local executor's bit for bit (same seed)."""
-    import numpy as np
-
+    from engine.cache import GeometryCache
     from engine.pipeline import build_geometry
     from engine.scene import Scene
 
@@ -331,19 +330,12 @@ def test_form_factors_in_1_2_3_row_blocks_are_the_whole_matrix(cluster, tmp_path
             assert job["state"] == "succeeded", job["error"]
             assert f"1 geometry build(s) ({blocks} form-factor row block(s))" in job["note"], job["note"]
             got = c.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"][0]["result"]
-        ff = artefact_arrays(data / "geometry-cache")
-        assert not list((data / "geometry-cache").glob("blocks/*/*"))  # block files removed
-        assert ff["ff.shape"].tolist() == [sc_n := whole.matrix.shape[0], sc_n]
-        for name, want in (
-            ("ff.data", whole.matrix.data),
-            ("ff.indices", whole.matrix.indices),
-            ("ff.indptr", whole.matrix.indptr),
-            ("ff.escape", whole.escape_fraction),
-            ("ff.back", whole.backface_fraction),
-            ("ff.transmitted.data", whole.transmitted.data),
-            ("ff.transmitted.indices", whole.transmitted.indices),
-        ):
-            assert np.array_equal(ff[name], want), (blocks, name)
+        cache_dir = data / "geometry-cache"
+        path, names, meta = artefact_entries(cache_dir)
+        # the row blocks stay as the artefact's form factors on disk, not written again
+        assert len(meta["ff_blocks"]) == blocks and "ff.data" not in names, (blocks, meta["ff_blocks"])
+        assert all((cache_dir / b / "ff.data.npy").is_file() for b in meta["ff_blocks"])
+        _same_form_factors(GeometryCache(cache_dir).get(path.stem).form_factors, whole)  # read back
         assert got["counts"].pop("geometry_reused") is True
         assert comparable(got) == comparable(local), blocks  # bit for bit
 
@@ -368,7 +360,9 @@ def test_row_block_files_are_the_rows_in_memory_and_a_retry_reuses_them(tmp_path
     directory and answers only the file's name; read back, a block equals the rows
     computed in memory bit for bit; a retried block task finds its file and leaves it
     untouched (not traced again, not rewritten); the geometry task assembles the files
-    into the unsplit matrix and removes them once the artefact is written."""
+    into the unsplit matrix, and the artefact keeps them as its form factors on disk:
+    read back, they are the unsplit matrix; with one gone, the artefact is dropped."""
+    import shutil
     from pathlib import Path
 
     from engine.cache import GeometryCache, geometry_key, load_form_factor_block
@@ -406,8 +400,12 @@ def test_row_block_files_are_the_rows_in_memory_and_a_retry_reuses_them(tmp_path
     assert [p.name for p in first.parent.iterdir() if p.name.startswith(".")] == []  # no leftovers
     done = geometry_task(json.dumps(doc), str(cache_dir), None, built, *reversed(answers))
     assert done["built"] is True and done["blocks"] == 3, done
-    assert not (cache_dir / "blocks" / key).exists()
-    _same_form_factors(GeometryCache(cache_dir).get(key).form_factors, build_geometry(sc, st).form_factors)
+    whole = build_geometry(sc, st).form_factors
+    _same_form_factors(GeometryCache(cache_dir).get(key).form_factors, whole)  # from the blocks
+    # a block gone from under the artefact: it is not read (a rebuild follows), not half-read
+    shutil.rmtree(first)
+    assert GeometryCache(cache_dir).get(key) is None
+    assert not (cache_dir / f"{key}.npz").exists()
 
 
 def test_item_task_of_a_superseded_run_publishes_nothing(tmp_path):
