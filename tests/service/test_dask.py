@@ -184,19 +184,31 @@ def test_worker_killed_mid_study_is_retried_elsewhere(cluster, tmp_path):
 
 def test_worker_killed_after_publishing_part_of_its_batch_reruns_only_the_rest(cluster, tmp_path):
     """Six 1 s items in two tasks of three (their estimated cost is small): the worker of
-    a task is SIGKILLed once that task has published its first item. The task runs again
-    elsewhere and skips the item already published by this run: every item present
-    once, the published one attempted once, the one that was running twice (7 attempts)."""
+    a task is SIGKILLed once that task has published an item and started the next. The
+    task runs again elsewhere and skips the item already published by this run: every
+    item present once, the published one attempted once, the one that was running twice
+    (7 attempts)."""
     with dask_app(cluster, tmp_path) as c:
         job = submit(c, study("sleep:1", 6))
         job_dir = tmp_path / "artifacts" / job["id"]
+
+        def published_then_next_started():
+            """The answer of an item published once the next item of its task has started on
+            the same worker (its attempt marker), else None."""
+            for path in sorted(job_dir.glob(".done/*.json")):
+                k = int(path.stem.rsplit("-", 1)[1])
+                answer = json.loads(path.read_text())
+                if (k + 1) % 3 == 0:  # the last item of its task: no next one
+                    continue
+                for mark in job_dir.glob(f".attempts/{k + 1}-*.json"):
+                    if json.loads(mark.read_text())["pid"] == answer["where"]["pid"]:
+                        return answer
+            return None
+
         end = time.monotonic() + 60
-        while not (
-            done := sorted((job_dir / ".done").glob("*.json")) if (job_dir / ".done").exists() else []
-        ):
+        while (first := published_then_next_started()) is None:
             assert time.monotonic() < end, "no item published"
             time.sleep(0.02)
-        first = json.loads(done[0].read_text())
         os.kill(first["where"]["pid"], signal.SIGKILL)
         out = wait_for(c, job["id"], AUTH_A, timeout_s=90)
         assert out["state"] == "succeeded", out
