@@ -5,7 +5,9 @@ These depend on the geometry and the ray settings only, not on reflectances or l
 sources, so a run that changes only materials, luminaires or the sky reuses them and pays
 only for direct light and the solve. The key is a SHA-256 of exactly what they depend on.
 The cache keeps recent artefacts in memory and, given a directory, on disk as ``.npz``
-(arrays only, no pickle) — safe to share between processes.
+(arrays only, no pickle) — safe to share between processes. An artefact whose form
+factors were built in row blocks (service.executors.dask) keeps them in the blocks'
+directories (``blocks/<key>/``, ``.npy`` arrays) and names them in its ``.npz``.
 """
 
 from __future__ import annotations
@@ -341,8 +343,9 @@ class GeometryCache:
             save_artefact(art, path, ff_blocks)
 
     def block_path(self, key: str, block: int, blocks: int) -> Path:
-        """The directory where row block ``block`` of ``blocks`` of the artefact ``key``'s
-        form factors is kept while the artefact is built (``save_form_factor_block``);
+        """The directory of row block ``block`` of ``blocks`` of the artefact ``key``'s
+        form factors (``save_form_factor_block``), written by a split build's block task
+        and kept as the artefact's form factors on disk (``save_artefact(ff_blocks=)``);
         needs a cache directory."""
         if self.directory is None:
             raise ValueError("row-block files need a cache directory")
