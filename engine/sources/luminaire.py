@@ -16,8 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..contour import contour_form_factor
+from ..rays import CHUNK_RAYS
 from ..sampling import Frames, sobol_points, uniform_sphere_directions
 from ..scene import LambertianPanel, LambertianPointLuminaire, PointLuminaire, Scene
 
@@ -27,12 +29,128 @@ AREA_VISIBILITY_FINE = 4  # in penumbra
 
 def visibility(tracer, origins_m: np.ndarray, targets_m: np.ndarray) -> np.ndarray:
     """Fraction [-] of light passing each segment origin → target (m,): the product of the
-    glazing transmittances along it with a glazing-aware tracer, else 0 or 1."""
-    if hasattr(tracer, "tri_side"):
-        from ..daylight import segment_transmittance
+    glazing transmittances along it with a glazing-aware tracer, else 0 or 1.
 
-        return segment_transmittance(tracer, origins_m, targets_m)
+    A glazing-aware tracer over a scene with nothing that transmits (no glazing, no holes)
+    gives τ = 0 at every hit, so the first hit decides: one occlusion query per segment
+    (Embree's any-hit query, several times cheaper than following closest hits), 0 for a
+    zero-length segment as ``segment_transmittance`` gives.
+
+    origins_m, targets_m : (m, 3) [m]
+    """
+    if hasattr(tracer, "tri_side"):
+        if tracer.crossable.any():
+            from ..daylight import segment_transmittance
+
+            return segment_transmittance(tracer, origins_m, targets_m)
+        seen = ~tracer.tracer.occluded(origins_m, targets_m)
+        return (seen & np.any(origins_m != targets_m, axis=1)).astype(float)
     return 1.0 - tracer.occluded(origins_m, targets_m).astype(float)
+
+
+def _opaque_tracer(tracer):
+    """The plain RayTracer that decides visibility alone (a tracer without glazing, or a
+    glazing-aware one over a scene where nothing transmits), else None."""
+    if not hasattr(tracer, "tri_side"):
+        return tracer
+    return None if tracer.crossable.any() else tracer.tracer
+
+
+def grid_visibility(tracer, origins_m: np.ndarray, targets_m: np.ndarray) -> np.ndarray:
+    """``visibility`` of every origin to every target: (m, k) [-] for origins (m, 3) and
+    targets (k, 3) [m] — the same segments, in the same order, as ``visibility`` of
+    ``np.repeat(origins, k)`` to ``np.tile(targets, m)``.
+
+    Where one occlusion query decides (``_opaque_tracer``), the segments are made and
+    traced chunk by chunk on the tracer's threads (each chunk at most ``CHUNK_RAYS``
+    segments: its arrays stay small, and numpy's work runs beside Embree's), not as one
+    (m k, 3) batch."""
+    m, k = len(origins_m), len(targets_m)
+    rt = _opaque_tracer(tracer)
+    if rt is None or m * k <= CHUNK_RAYS:
+        return visibility(tracer, np.repeat(origins_m, k, axis=0), np.tile(targets_m, (m, 1))).reshape(m, k)
+    out = np.empty((m, k))
+
+    def run(a: int, b: int) -> None:
+        o = np.repeat(origins_m[a:b], k, axis=0)
+        t = np.tile(targets_m, (b - a, 1))
+        seen = ~rt.occluded(o, t) & np.any(o != t, axis=1)
+        out[a:b] = seen.reshape(b - a, k)
+
+    rt.map_chunks(run, m, max(1, CHUNK_RAYS // k))
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _front_form_factor(points_m, normals, polygon_m, out, cut):
+    """Lambert's contour sum (``engine.contour``) from receivers (m, 3) with unit normals
+    (m, 3) to one convex polygon (k, 3), into out (m,) [-], for the receivers that have
+    the whole polygon in front of their tangent plane. Receivers behind the polygon's
+    front face, or with the polygon wholly behind their tangent plane, get 0; those whose
+    tangent plane cuts the polygon get cut[i] = True and are left to
+    ``contour_form_factor`` (which clips). The tests and the sum are those of
+    ``contour_form_factor`` (edge by edge, in the same order), in one pass without
+    temporaries; the result is not yet clipped to [0, 1]."""
+    k = polygon_m.shape[0]
+    ax, ay, az = (
+        polygon_m[1, 0] - polygon_m[0, 0],
+        polygon_m[1, 1] - polygon_m[0, 1],
+        polygon_m[1, 2] - polygon_m[0, 2],
+    )
+    bx, by, bz = (
+        polygon_m[2, 0] - polygon_m[0, 0],
+        polygon_m[2, 1] - polygon_m[0, 1],
+        polygon_m[2, 2] - polygon_m[0, 2],
+    )
+    pnx, pny, pnz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    rx = np.empty(k)
+    ry = np.empty(k)
+    rz = np.empty(k)
+    for i in range(points_m.shape[0]):
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        all_front = True
+        any_front = False
+        for v in range(k):
+            rx[v] = polygon_m[v, 0] - points_m[i, 0]
+            ry[v] = polygon_m[v, 1] - points_m[i, 1]
+            rz[v] = polygon_m[v, 2] - points_m[i, 2]
+            signed = rx[v] * nx + ry[v] * ny + rz[v] * nz
+            all_front = all_front and signed >= 0
+            any_front = any_front or signed > 0
+        out[i] = 0.0
+        cut[i] = False
+        if not -(pnx * rx[0] + pny * ry[0] + pnz * rz[0]) > 0:
+            continue
+        if not all_front:
+            cut[i] = any_front
+            continue
+        total = 0.0
+        for v in range(k):
+            w = v + 1 if v + 1 < k else 0
+            cx = ry[v] * rz[w] - rz[v] * ry[w]
+            cy = rz[v] * rx[w] - rx[v] * rz[w]
+            cz = rx[v] * ry[w] - ry[v] * rx[w]
+            cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+            if cn > 1e-300:
+                gamma = np.arctan2(cn, rx[v] * rx[w] + ry[v] * ry[w] + rz[v] * rz[w])
+                total += gamma * (cx * nx + cy * ny + cz * nz) / cn
+        out[i] = -total / (2 * np.pi)
+
+
+def panel_form_factor(points_m: np.ndarray, normals: np.ndarray, polygon_m: np.ndarray) -> np.ndarray:
+    """Exact unoccluded form factor [-] (m,) from receivers (m, 3) with unit normals
+    (m, 3) to one convex polygon (k, 3): ``contour_form_factor(points, normals,
+    polygon[None])`` (front face only, clipped at the receivers' tangent planes, in
+    [0, 1]), with the unclipped receivers summed by the compiled ``_front_form_factor``."""
+    p = np.ascontiguousarray(points_m, dtype=float)
+    n = np.ascontiguousarray(normals, dtype=float)
+    poly = np.ascontiguousarray(polygon_m, dtype=float)
+    f = np.empty(len(p))
+    cut = np.empty(len(p), dtype=np.bool_)
+    _front_form_factor(p, n, poly, f, cut)
+    if cut.any():
+        f[cut] = contour_form_factor(p[cut], n[cut], poly[None, :, :])
+    return np.clip(f, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -110,16 +228,15 @@ class AreaSource:
         idx = np.flatnonzero(front)
         if len(idx) == 0:
             return e
-        f = contour_form_factor(points_m[idx], normals[idx], self.polygon_m[None, :, :])
+        f = panel_form_factor(points_m[idx], normals[idx], self.polygon_m)
         e[idx] = np.pi * self.luminance_cd_m2 * f
         on = idx[f > 0]
         for per_side in (AREA_VISIBILITY_COARSE, AREA_VISIBILITY_FINE):
             if len(on) == 0:
                 break
-            targets = self.grid_points_m(per_side)
-            k = len(targets)
-            origins = np.repeat(points_m[on] + offset_m * normals[on], k, axis=0)
-            seen = visibility(tracer, origins, np.tile(targets, (len(on), 1))).reshape(len(on), k)
+            seen = grid_visibility(
+                tracer, points_m[on] + offset_m * normals[on], self.grid_points_m(per_side)
+            )
             fraction = seen.mean(axis=1)
             partial = seen.min(axis=1) != seen.max(axis=1)
             e[on[~partial]] *= fraction[~partial]
