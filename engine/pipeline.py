@@ -31,7 +31,7 @@ from .patches import PatchSet, build_patches
 from .rays import RayTracer
 from .scene import ResolvedSettings, Scene
 from .sensors import GridLayout, SensorLayout, gather_weights, sensor_layouts, stacked_sensors
-from .solve import ArrivalOperator, SolveResult, jacobi_bands, jacobi_blocks, solve_radiosity
+from .solve import BLOCK_SOLVERS, ArrivalOperator, SolveResult, solve_radiosity
 from .sources.daylight import Daylight
 from .sources.groups import Component, DirectLight, direct_key, direct_light, luminaire_groups
 
@@ -354,7 +354,8 @@ def simulate(
         float(max((p.residual for p in parts), default=0.0)),
         settings.solver,
     )
-    h = e0 + arrival @ b
+    known = [p.irradiance_lx for p in parts if p.irradiance_lx is not None]  # K B of each part
+    h = e0 + (sum(known) if len(known) == len(parts) and known else arrival @ b)
     times["solve_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -456,7 +457,7 @@ def arrival_for(solver: str, ff, area_m2: np.ndarray, cache: GeometryCache | Non
     """The arrival operator K the solver needs: for ``jacobi`` applied from F without forming
     it (``engine.solve.ArrivalOperator``: no copy of F); for the others K as a CSR matrix,
     kept in the cache beside the geometry."""
-    if solver == "jacobi":
+    if solver in BLOCK_SOLVERS:
         return ArrivalOperator(ff.matrix, area_m2)
     akey = "arrival:" + key
     arrival = cache.get_extra(akey) if cache is not None else None
@@ -477,17 +478,19 @@ def solve_components(
     group's solve through it (stage "solve"); ``watch``: hears its intermediate exitance
     (see ``simulate``'s ``on_exitance``)."""
     lit = [k for k, c in enumerate(components) if np.any(c.patches_lx)]
-    if settings.solver == "jacobi" and lit:  # every group in one block of sweeps
+    if settings.solver in BLOCK_SOLVERS and lit:  # every group in one block of sweeps
         rho = np.asarray(rho, dtype=float)
         rhs = np.stack([rho * components[k].patches_lx for k in lit], axis=1)
         solved = dict(
             zip(
                 lit,
-                jacobi_blocks(arrival, rho, rhs, settings.tolerance, settings.max_iterations),
+                BLOCK_SOLVERS[settings.solver](
+                    arrival, rho, rhs, settings.tolerance, settings.max_iterations
+                ),
                 strict=True,
             )
         )
-        zero = SolveResult(np.zeros(len(rho)), 0, 0.0, settings.solver)
+        zero = SolveResult(np.zeros(len(rho)), 0, 0.0, settings.solver, np.zeros(len(rho)))
         return [solved.get(k, zero) for k in range(len(components))]
     out = []
     base = watch.base if watch else None
@@ -523,7 +526,7 @@ def solve_bands(bands, settings, progress=None, watch: _Watcher | None = None) -
     every lit (band, group) column on the same arrival operator goes into one block of
     sweeps (``jacobi_bands``: K read once per sweep for all of them); the other solvers
     solve each band as ``solve_components``. Returns [band][group] SolveResults."""
-    if settings.solver != "jacobi":
+    if settings.solver not in BLOCK_SOLVERS:
         out = []
         for band, (c, k, r, a) in enumerate(bands):
             if watch:
@@ -540,7 +543,9 @@ def solve_bands(bands, settings, progress=None, watch: _Watcher | None = None) -
         arrival = bands[cols[0][0]][1]
         rho = np.stack([np.asarray(bands[i][2], dtype=float) for i, _ in cols], axis=1)
         rhs = np.stack([rho[:, k] * bands[i][0][g].patches_lx for k, (i, g) in enumerate(cols)], axis=1)
-        solved = jacobi_bands(arrival, rho, rhs, settings.tolerance, settings.max_iterations)
+        solved = BLOCK_SOLVERS[settings.solver](
+            arrival, rho, rhs, settings.tolerance, settings.max_iterations
+        )
         for (i, g), res in zip(cols, solved, strict=True):
             out[i][g] = res
     return out

@@ -687,7 +687,12 @@ class Settings(_Model):
         description="Pixels across the hemicube's top face (even; 3·N² pixels per patch); "
         "only for the hemicube methods.",
     )
-    solver: Literal["jacobi", "gauss_seidel", "southwell", "direct"] = "jacobi"
+    solver: Literal["jacobi", "gauss_seidel", "southwell", "direct", "gmres"] = Field(
+        default="gmres",
+        description="'gmres' (Krylov, about half Jacobi's products with K), 'jacobi', "
+        "'gauss_seidel', 'southwell' (progressive, reports intermediate pictures) or 'direct' "
+        "(sparse LU, small scenes); every one stops at the same relative residual.",
+    )
     tolerance: float = Field(default=1e-6, gt=0, lt=1, description="Relative residual to stop at.")
     max_iterations: int = Field(default=10_000, ge=1, le=1_000_000)
     mesh: Literal["uniform", "adaptive"] = Field(

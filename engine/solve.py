@@ -8,6 +8,8 @@ formed; every solver stops on the relative residual ‖b − A B‖ / ‖b‖ �
 - ``southwell``: progressive refinement: repeatedly shoot the patch with the most
   unshot flux A_j r_j (Cohen et al. 1988); the residual is the unshot exitance.
 - ``direct``: sparse LU (SuperLU), for small n.
+- ``gmres``: restarted GMRES, Jacobi-preconditioned on the right (``gmres_blocks``), the
+  default: the fewest products with K.
 """
 
 from __future__ import annotations
@@ -32,12 +34,15 @@ TRANSPOSE_BLOCKS = 8
 
 @dataclass(frozen=True)
 class SolveResult:
-    """exitance_lm_m2 (n,) [lm/m²]; iterations; relative residual [-]; solver name."""
+    """exitance_lm_m2 (n,) [lm/m²]; iterations; relative residual [-]; solver name;
+    irradiance_lx (n,): K B, the reflected irradiance [lx], where the solver has it
+    (``gmres``), else None."""
 
     exitance_lm_m2: np.ndarray
     iterations: int
     residual: float
     solver: str
+    irradiance_lx: np.ndarray | None = None
 
 
 class ArrivalOperator:
@@ -146,6 +151,148 @@ def jacobi_blocks(
     for k in range(b.shape[1]):
         _stop("jacobi", int(its[k]), float(final[k]), tol, max_it)
         out.append(SolveResult(x[:, k].copy(), int(its[k]), float(final[k]), "jacobi"))
+    return out
+
+
+GMRES_RESTART = 40
+"""Krylov vectors per GMRES cycle before a restart (each column keeps 2 × this many (n,)
+vectors: the basis and its products)."""
+
+
+class _Arnoldi:
+    """One column's GMRES cycle: the basis V of the Krylov space of A D⁻¹ from the residual
+    r₀, the preconditioned vectors Z = D⁻¹ V and their products K Z, the Hessenberg matrix
+    reduced by Givens rotations, and g (|g[j]| is the residual norm after j steps)."""
+
+    def __init__(self, r0: np.ndarray, beta: float, restart: int):
+        self.v = [r0 / beta]
+        self.z: list[np.ndarray] = []
+        self.kz: list[np.ndarray] = []
+        self.h = np.zeros((restart + 1, restart))
+        self.cs = np.zeros(restart)
+        self.sn = np.zeros(restart)
+        self.g = np.zeros(restart + 1)
+        self.g[0] = beta
+        self.done = False
+
+    def step(self, z: np.ndarray, kz: np.ndarray, rho: np.ndarray) -> float:
+        """Add the product K z of z = D⁻¹ v_j; returns the residual estimate |g[j + 1]|."""
+        j = len(self.z)
+        self.z.append(z)
+        self.kz.append(kz)
+        w = z - rho * kz  # A z
+        h = self.h
+        for i, vi in enumerate(self.v):  # modified Gram–Schmidt
+            h[i, j] = _dot(w, vi)
+            w -= h[i, j] * vi
+        h[j + 1, j] = np.sqrt(_dot(w, w))
+        if h[j + 1, j] > 0:
+            self.v.append(w / h[j + 1, j])
+        else:  # the Krylov space holds the solution
+            self.done = True
+        for i in range(j):  # earlier rotations on the new column
+            a, b = h[i, j], h[i + 1, j]
+            h[i, j], h[i + 1, j] = self.cs[i] * a + self.sn[i] * b, -self.sn[i] * a + self.cs[i] * b
+        r = float(np.hypot(h[j, j], h[j + 1, j]))
+        self.cs[j], self.sn[j] = (h[j, j] / r, h[j + 1, j] / r) if r > 0 else (1.0, 0.0)
+        h[j, j], h[j + 1, j] = r, 0.0
+        self.g[j + 1] = -self.sn[j] * self.g[j]
+        self.g[j] = self.cs[j] * self.g[j]
+        return abs(float(self.g[j + 1]))
+
+    def update(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cycle's correction to x and to K x: Z y and (K Z) y, y solving the reduced
+        least-squares problem (upper-triangular H y = g)."""
+        m = len(self.z)
+        y = np.zeros(m)
+        for i in range(m - 1, -1, -1):
+            y[i] = (self.g[i] - self.h[i, i + 1 : m] @ y[i + 1 :]) / self.h[i, i]
+        return sum(yi * zi for yi, zi in zip(y, self.z, strict=True)), sum(
+            yi * kzi for yi, kzi in zip(y, self.kz, strict=True)
+        )
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """a · b for (n,) vectors, without BLAS: on a loaded two-core machine BLAS's own
+    threads spin beside the product's and slow both."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def gmres_blocks(
+    arrival,
+    reflectance: np.ndarray,
+    b: np.ndarray,
+    tol: float,
+    max_it: int,
+    restart: int = GMRES_RESTART,
+) -> list[SolveResult]:
+    """Restarted GMRES (Saad & Schultz 1986) on A B = b, A = I − diag(ρ) K, right-
+    preconditioned by the Jacobi diagonal D = I − diag(ρ) diag(K), for k right-hand sides
+    b (n, k) [lm/m²] at once: each column has its own Krylov space and stops on its own,
+    and every iteration applies K once to all columns still iterating (``arrival``: an
+    ``ArrivalOperator`` or a CSR K; ``reflectance`` (n,) or (n, k) [-]).
+
+    Stopping rule (the one every solver here has): a column stops when its relative
+    residual ‖b − A B‖ / ‖b‖ ≤ ``tol``, ‖·‖ the 2-norm over patches of exitance [lm/m²].
+    GMRES minimises that residual over the Krylov space (right preconditioning leaves the
+    residual unpreconditioned). The residual is tested on the true residual: A B = B −
+    ρ (K B) with K B kept as the same combination of the products that built B (K is
+    linear, so it equals a fresh product up to rounding; no extra product is needed), and a
+    cycle whose estimate was met but whose true residual is not restarts. ``iterations``
+    counts products with K per column; ``max_it`` bounds them. ``irradiance_lx`` = K B.
+
+    On a spectrum like radiosity's (eigenvalues of A on [1 − ρ_max, 1 + ε]) GMRES needs
+    about half the products of Jacobi for the same residual.
+    """
+    rho = np.asarray(reflectance, dtype=float)
+    rho = np.broadcast_to(rho[:, None] if rho.ndim == 1 else rho, b.shape)
+    kd = np.asarray(arrival.diagonal(), dtype=float)
+    n, k = b.shape
+    nb = np.sqrt(np.einsum("ij,ij->j", b, b))
+    x = np.zeros((n, k))
+    kx = np.zeros((n, k))
+    its = np.zeros(k, dtype=int)
+    res = np.zeros(k)
+    active = [c for c in range(k) if nb[c] > 0]
+    while active:
+        cycles = {}
+        for c in active:
+            r = b[:, c] - x[:, c] + rho[:, c] * kx[:, c]
+            beta = np.sqrt(_dot(r, r))
+            res[c] = beta / nb[c]
+            if res[c] > tol and its[c] < max_it:
+                cycles[c] = _Arnoldi(r, beta, restart)
+        if not cycles:
+            break
+        live = list(cycles)
+        for _ in range(restart):
+            live = [c for c in live if its[c] < max_it]
+            if not live:
+                break
+            d = 1.0 - rho[:, live] * kd[:, None]
+            z = np.stack([cycles[c].v[-1] for c in live], axis=1) / d
+            kz = arrival @ z
+            going = []
+            for j, c in enumerate(live):
+                its[c] += 1
+                estimate = cycles[c].step(z[:, j].copy(), kz[:, j].copy(), rho[:, c])
+                if estimate > tol * nb[c] and not cycles[c].done:
+                    going.append(c)
+            live = going
+        for c, cyc in cycles.items():
+            if cyc.z:
+                dx, dkx = cyc.update()
+                x[:, c] += dx
+                kx[:, c] += dkx
+        active = list(cycles)
+    for c in range(k):
+        if nb[c] > 0:
+            r = b[:, c] - x[:, c] + rho[:, c] * kx[:, c]
+            res[c] = np.sqrt(_dot(r, r)) / nb[c]
+    out = []
+    for c in range(k):
+        _stop("gmres", int(its[c]), float(res[c]), tol, max_it)
+        out.append(SolveResult(x[:, c].copy(), int(its[c]), float(res[c]), "gmres", kx[:, c].copy()))
     return out
 
 
@@ -355,4 +502,11 @@ def solve_radiosity(
         return southwell(a, b, area_m2, tolerance, max_iterations, progress, on_exitance)
     if solver == "direct":
         return direct(a, b)
+    if solver == "gmres":
+        return gmres_blocks(arrival, rho, b[:, None], tolerance, max_iterations)[0]
     raise ValueError(f"unknown solver {solver!r}")
+
+
+BLOCK_SOLVERS = {"jacobi": jacobi_blocks, "gmres": gmres_blocks}
+"""Solvers that take a block of right-hand sides on an ``ArrivalOperator`` (K applied
+without forming A): ``f(arrival, reflectance, b (n, k), tol, max_it) -> [SolveResult]``."""

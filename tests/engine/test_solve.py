@@ -28,7 +28,7 @@ def system():
     return patches, ff.arrival_operator(patches.area_m2), rho, e0
 
 
-@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel", "southwell", "direct"])
+@pytest.mark.parametrize("solver", ["jacobi", "gauss_seidel", "southwell", "direct", "gmres"])
 def test_solvers_agree_with_dense_solve(system, solver):
     patches, k, rho, e0 = system
     dense = np.linalg.solve(np.eye(len(rho)) - rho[:, None] * k.toarray(), rho * e0)
