@@ -128,31 +128,119 @@ def grid_lines(values: np.ndarray, lo: float, hi: float, size_m: float) -> np.nd
     return np.concatenate([marks[:1], np.where(j == k[interval], b[interval], inner)])
 
 
+def grid_cells(
+    poly2d: shapely.Geometry, vertex_coords: np.ndarray, size_m: float
+) -> tuple[np.ndarray, np.ndarray, list]:
+    """Clip a vertex-aligned tensor grid of cells <= size_m to a 2-D polygon, keeping the
+    cells wholly inside it as rectangles (no clipping, no shapely objects).
+
+    Returns, for the p pieces in row-major order (as ``grid_pieces``): is_box (p,) bool, a
+    cell wholly inside; boxes (b, 4) [m] their (x0, y0, x1, y1), in order; others: the
+    other pieces (clipped cells, each part of a cell the polygon splits), shapely Polygons
+    in order.
+    """
+    xmin, ymin, xmax, ymax = poly2d.bounds
+    xs = grid_lines(vertex_coords[:, 0], xmin, xmax, size_m)
+    ys = grid_lines(vertex_coords[:, 1], ymin, ymax, size_m)
+    x0, y0 = (a.ravel() for a in np.meshgrid(xs[:-1], ys[:-1]))
+    x1, y1 = (a.ravel() for a in np.meshgrid(xs[1:], ys[1:]))
+    cells = shapely.box(x0, y0, x1, y1)
+    cell_area = (x1 - x0) * (y1 - y0)
+    shapely.prepare(poly2d)
+    inside = shapely.contains_properly(poly2d, cells)
+    todo = np.flatnonzero(~inside & shapely.intersects(poly2d, cells))
+    # pieces of the clipped cells, each with the cell it came from
+    parts, part_cell = [], []
+    for c, piece in zip(todo, shapely.intersection(cells[todo], poly2d), strict=True):
+        for part in getattr(piece, "geoms", [piece]):
+            if isinstance(part, shapely.Polygon) and part.area > TOL.min_patch_area_rel * cell_area[c]:
+                parts.append(part)
+                part_cell.append(c)
+    box_cells = np.flatnonzero(inside)
+    cell_of = np.concatenate([box_cells, np.asarray(part_cell, dtype=np.int64)])
+    is_box = np.concatenate([np.ones(len(box_cells), bool), np.zeros(len(parts), bool)])
+    order = np.argsort(cell_of, kind="stable")  # row-major; a cell's parts in their order
+    boxes = np.stack([x0, y0, x1, y1], axis=1)[box_cells]
+    return is_box[order], boxes, parts
+
+
 def grid_pieces(poly2d: shapely.Geometry, vertex_coords: np.ndarray, size_m: float) -> list:
     """Clip a vertex-aligned tensor grid of cells <= size_m to a 2-D polygon.
 
     Returns a list of shapely Polygons (each a patch), in row-major order.
     """
-    xmin, ymin, xmax, ymax = poly2d.bounds
-    xs = grid_lines(vertex_coords[:, 0], xmin, xmax, size_m)
-    ys = grid_lines(vertex_coords[:, 1], ymin, ymax, size_m)
-    x0, y0 = np.meshgrid(xs[:-1], ys[:-1])
-    x1, y1 = np.meshgrid(xs[1:], ys[1:])
-    cells = shapely.box(x0.ravel(), y0.ravel(), x1.ravel(), y1.ravel())
-    cell_area = (x1 - x0).ravel() * (y1 - y0).ravel()
-    shapely.prepare(poly2d)
-    inside = shapely.contains_properly(poly2d, cells)
-    pieces = np.where(inside, cells, None)
-    todo = ~inside & shapely.intersects(poly2d, cells)
-    pieces[todo] = shapely.intersection(cells[todo], poly2d)
-    out = []
-    for piece, area in zip(pieces, cell_area, strict=True):
-        if piece is None:
-            continue
-        for part in getattr(piece, "geoms", [piece]):
-            if isinstance(part, shapely.Polygon) and part.area > TOL.min_patch_area_rel * area:
-                out.append(part)
-    return out
+    is_box, boxes, others = grid_cells(poly2d, vertex_coords, size_m)
+    box_polys = iter(shapely.box(*boxes.T)) if len(boxes) else iter(())
+    other_polys = iter(others)
+    return [next(box_polys) if b else next(other_polys) for b in is_box]
+
+
+BOX_XY = ((2, 1), (2, 3), (0, 3), (0, 1))
+"""Corners of a cell (x0, y0, x1, y1) as ``triangulate_piece`` lists them for its
+rectangle: shapely's counter-clockwise box from (x1, y0)."""
+QUAD_TRIANGLES = np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def _rectangles(pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which pieces (shapely Polygons (m,)) ``triangulate_piece`` takes as rectangles (one
+    ring of four corners filling its envelope, once oriented), and those rectangles'
+    corners (r, 4, 2) in its order; the same tests, on all pieces at once."""
+    if len(pieces) == 0:
+        return np.zeros(0, bool), np.zeros((0, 4, 2))
+    oriented = shapely.orient_polygons(pieces) if hasattr(shapely, "orient_polygons") else pieces
+    ring = shapely.get_exterior_ring(oriented)
+    rect = (
+        (shapely.get_num_interior_rings(oriented) == 0)
+        & (shapely.get_num_coordinates(ring) == 5)
+        & np.isclose(shapely.area(oriented), shapely.area(shapely.envelope(oriented)))
+    )
+    return rect, shapely.get_coordinates(ring[rect]).reshape(-1, 5, 2)[:, :4]
+
+
+def mesh_pieces(poly2d: shapely.Geometry, vertex_coords: np.ndarray, size_m: float):
+    """``grid_pieces`` meshed as ``triangulate_piece`` meshes each, all at once: cells
+    wholly inside the polygon and rectangular clipped pieces (nearly all of them) as
+    arrays, four corners and two triangles sharing the diagonal 0–2 (re-wound
+    counter-clockwise, degenerate ones dropped, as ``ccw_triangles``); only the other
+    pieces are triangulated one by one. Pieces with no triangle are dropped.
+
+    returns xy (v, 2) [m], triangles (t, 3) int64 (indices into xy, counter-clockwise),
+    triangles per piece (p,) int64 — a piece's vertices and triangles contiguous, pieces
+    in row-major order
+    """
+    is_box, boxes, others = grid_cells(poly2d, vertex_coords, size_m)
+    rect, rect_xy = _rectangles(np.asarray(others, dtype=object))
+    quad = is_box.copy()  # pieces meshed as four corners
+    quad[np.flatnonzero(~is_box)[rect]] = True
+    corners = np.empty((len(is_box), 4, 2))
+    corners[is_box] = boxes[:, BOX_XY]
+    corners[np.flatnonzero(~is_box)[rect]] = rect_xy
+    corners = corners[quad]
+    a = corners[:, QUAD_TRIANGLES]  # (q, 2, 3, 2)
+    e1, e2 = a[:, :, 1] - a[:, :, 0], a[:, :, 2] - a[:, :, 0]
+    signed = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]  # (q, 2)
+    quad_tri = np.where((signed < 0)[..., None], QUAD_TRIANGLES[:, [0, 2, 1]], QUAD_TRIANGLES)
+    quad_keep = np.abs(signed) > 0
+    meshed = [triangulate_piece(piece) for piece, r in zip(others, rect, strict=True) if not r]
+    nv = np.full(len(is_box), 4, dtype=np.int64)
+    nt = np.zeros(len(is_box), dtype=np.int64)
+    nt[quad] = quad_keep.sum(axis=1)
+    nv[~quad] = [len(xy) for xy, _ in meshed]
+    nt[~quad] = [len(tri) for _, tri in meshed]
+    keep = nt > 0
+    nv, nt = np.where(keep, nv, 0), np.where(keep, nt, 0)
+    v_off, t_off = np.cumsum(nv) - nv, np.cumsum(nt) - nt
+    xy = np.empty((int(nv.sum()), 2))
+    tri = np.empty((int(nt.sum()), 3), dtype=np.int64)
+    q = np.flatnonzero(quad)
+    xy[(v_off[q, None] + np.arange(4)).ravel()] = corners.reshape(-1, 2)
+    slot = t_off[q, None] + np.cumsum(quad_keep, axis=1) - 1  # kept triangles in order
+    tri[slot[quad_keep]] = (quad_tri + v_off[q, None, None])[quad_keep]
+    for p, (pxy, ptri) in zip(np.flatnonzero(~quad), meshed, strict=True):
+        if len(ptri):
+            xy[v_off[p] : v_off[p] + len(pxy)] = pxy
+            tri[t_off[p] : t_off[p] + len(ptri)] = ptri + v_off[p]
+    return xy, tri, nt[keep]
 
 
 def _on_line(values: np.ndarray, lines: np.ndarray) -> np.ndarray:
@@ -223,21 +311,26 @@ def ccw_triangles(xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
 def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
     """Mesh every surface (with its cut-outs) and aperture into patches no larger than
     ``patch_size_m`` on a side.
+
+    Patches come element by element (surfaces in scene order, each followed by its
+    apertures), pieces in row-major order within an element, a two-sided piece's front
+    patch then its back; each piece's vertices and triangles are contiguous, in the same
+    order. Built with arrays per element (``mesh_pieces``), not per piece.
     """
     verts: list[np.ndarray] = []
     tris: list[np.ndarray] = []
     tri_front: list[np.ndarray] = []
     tri_back: list[np.ndarray] = []
     patch_normal: list[np.ndarray] = []
-    patch_element: list[int] = []
-    patch_side: list[int] = []
-    patch_tris: list[np.ndarray] = []
+    patch_element: list[np.ndarray] = []
+    patch_side: list[np.ndarray] = []
+    patch_ntri: list[np.ndarray] = []  # triangles of each patch
+    patch_tri0: list[np.ndarray] = []  # its first triangle (a piece's are contiguous)
     elements: list[Element] = []
-    n_verts = 0
-    n_tris = 0
+    n_verts = n_tris = n_patches = 0
 
     def add_element(name, material, kind, surface_index, two_sided, outer, cutouts):
-        nonlocal n_verts, n_tris
+        nonlocal n_verts, n_tris, n_patches
         outer = np.asarray(outer, dtype=float)
         frame = plane_frame(outer)
         poly = polygon_2d(frame, outer, [np.asarray(c, dtype=float) for c in cutouts])
@@ -246,29 +339,25 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
         e = len(elements)
         elements.append(Element(name, material, kind, surface_index, two_sided, frame, poly.area))
         coords = np.concatenate([frame.to_2d(outer)] + [frame.to_2d(np.asarray(c)) for c in cutouts])
-        for piece in grid_pieces(poly, coords, patch_size_m):
-            xy, tri = triangulate_piece(piece)
-            if len(tri) == 0:
-                continue
-            verts.append(frame.to_3d(xy))
-            tris.append(tri + n_verts)
-            t_idx = np.arange(n_tris, n_tris + len(tri))
-            front = len(patch_element)
-            patch_normal.append(frame.normal)
-            patch_element.append(e)
-            patch_side.append(1)
-            patch_tris.append(t_idx)
-            tri_front.append(np.full(len(tri), front))
-            if two_sided:
-                patch_normal.append(-frame.normal)
-                patch_element.append(e)
-                patch_side.append(-1)
-                patch_tris.append(t_idx)
-                tri_back.append(np.full(len(tri), front + 1))
-            else:
-                tri_back.append(np.full(len(tri), -1))
-            n_verts += len(xy)
-            n_tris += len(tri)
+        xy, tri, nt = mesh_pieces(poly, coords, patch_size_m)
+        if len(nt) == 0:
+            return
+        sides = 2 if two_sided else 1
+        first = n_tris + np.cumsum(nt) - nt  # each piece's first triangle
+        front = n_patches + sides * np.arange(len(nt))  # each piece's front patch
+        verts.append(frame.to_3d(xy))
+        tris.append(tri + n_verts)
+        tri_front.append(np.repeat(front, nt))
+        tri_back.append(np.repeat(front + 1, nt) if two_sided else np.full(len(tri), -1))
+        side = np.array([1, -1][:sides])
+        patch_side.append(np.tile(side, len(nt)))
+        patch_normal.append(np.repeat(side[None, :], len(nt), axis=0).reshape(-1, 1) * frame.normal)
+        patch_element.append(np.full(sides * len(nt), e))
+        patch_ntri.append(np.repeat(nt, sides))
+        patch_tri0.append(np.repeat(first, sides))
+        n_verts += len(xy)
+        n_tris += len(tri)
+        n_patches += sides * len(nt)
 
     for k, s in enumerate(scene.surfaces):
         cut = [a.vertices for a in s.apertures] + [h.vertices for h in s.holes]
@@ -285,10 +374,12 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
     p = vertices[triangles]
     tri_area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     tri_centroid = p.mean(axis=1)
-    counts = np.array([len(t) for t in patch_tris])
+    counts = np.concatenate(patch_ntri)
     ptr = np.concatenate([[0], np.cumsum(counts)])
-    flat = np.concatenate(patch_tris)
     patch_of_entry = np.repeat(np.arange(len(counts)), counts)
+    flat = (
+        np.repeat(np.concatenate(patch_tri0), counts) + np.arange(len(patch_of_entry)) - ptr[patch_of_entry]
+    )
     area = np.bincount(patch_of_entry, weights=tri_area[flat], minlength=len(counts))
     centroid = (
         np.stack(
@@ -304,10 +395,10 @@ def build_patches(scene: Scene, patch_size_m: float) -> PatchSet:
         triangle_back_patch=np.concatenate(tri_back).astype(np.int64),
         triangle_area_m2=tri_area,
         centroid_m=centroid,
-        normal=np.asarray(patch_normal, dtype=float),
+        normal=np.concatenate(patch_normal).astype(float),
         area_m2=area,
-        element=np.asarray(patch_element, dtype=np.int64),
-        side=np.asarray(patch_side, dtype=np.int8),
+        element=np.concatenate(patch_element).astype(np.int64),
+        side=np.concatenate(patch_side).astype(np.int8),
         patch_triangle_ptr=ptr.astype(np.int64),
         patch_triangles=flat.astype(np.int64),
         elements=tuple(elements),
