@@ -13,13 +13,14 @@ Luminaires emit light but neither block nor absorb it.
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from ..contour import contour_form_factor
-from ..rays import CHUNK_RAYS
+from ..rays import CHUNK_RAYS, default_threads
 from ..sampling import Frames, sobol_points, uniform_sphere_directions
 from ..scene import LambertianPanel, LambertianPointLuminaire, PointLuminaire, Scene
 
@@ -141,13 +142,22 @@ def panel_form_factor(points_m: np.ndarray, normals: np.ndarray, polygon_m: np.n
     """Exact unoccluded form factor [-] (m,) from receivers (m, 3) with unit normals
     (m, 3) to one convex polygon (k, 3): ``contour_form_factor(points, normals,
     polygon[None])`` (front face only, clipped at the receivers' tangent planes, in
-    [0, 1]), with the unclipped receivers summed by the compiled ``_front_form_factor``."""
+    [0, 1]), with the unclipped receivers summed by the compiled ``_front_form_factor``
+    (on all cores: receivers are independent)."""
     p = np.ascontiguousarray(points_m, dtype=float)
     n = np.ascontiguousarray(normals, dtype=float)
     poly = np.ascontiguousarray(polygon_m, dtype=float)
     f = np.empty(len(p))
     cut = np.empty(len(p), dtype=np.bool_)
-    _front_form_factor(p, n, poly, f, cut)
+    bounds = np.linspace(0, len(p), default_threads() + 1).astype(int)
+    with ThreadPoolExecutor(len(bounds) - 1) as pool:  # the kernel releases the GIL
+        list(
+            pool.map(
+                lambda a, b: _front_form_factor(p[a:b], n[a:b], poly, f[a:b], cut[a:b]),
+                bounds[:-1],
+                bounds[1:],
+            )
+        )
     if cut.any():
         f[cut] = contour_form_factor(p[cut], n[cut], poly[None, :, :])
     return np.clip(f, 0.0, 1.0)
