@@ -14,19 +14,9 @@ from engine.rooms import box_surfaces, desk_surfaces
 from engine.scene import load_scene
 from engine.sources.luminaire import AreaSource, grid_visibility, panel_form_factor, visibility
 from tests.conftest import scene_dict
+from tests.engine.test_direct import corner_ff  # Howell's catalogue, B-3
 
 SQUARE = np.array([[-0.5, -0.5, 2.0], [-0.5, 0.5, 2.0], [0.5, 0.5, 2.0], [0.5, -0.5, 2.0]])  # faces down
-
-
-def parallel_square_ff(a: float, b: float, h: float) -> float:
-    """Differential area to a parallel a × b rectangle with one corner above it at height h
-    (Howell's catalogue, B-3): F = 1/(2π) [A/√(1+A²) atan(B/√(1+A²)) + B/√(1+B²) atan(A/√(1+B²))],
-    A = a/h, B = b/h."""
-    x, y = a / h, b / h
-    return (
-        x / np.sqrt(1 + x * x) * np.arctan(y / np.sqrt(1 + x * x))
-        + y / np.sqrt(1 + y * y) * np.arctan(x / np.sqrt(1 + y * y))
-    ) / (2 * np.pi)
 
 
 def test_panel_form_factor_is_the_contour_integral_and_howells_value():
@@ -44,7 +34,7 @@ def test_panel_form_factor_is_the_contour_integral_and_howells_value():
     # centre under the square, facing up: four corner rectangles of 0.5 × 0.5 at h = 2
     up = np.array([[0.0, 0.0, 1.0]])
     centre = panel_form_factor(np.zeros((1, 3)), up, SQUARE)[0]
-    assert centre == pytest.approx(4 * parallel_square_ff(0.5, 0.5, 2.0), rel=1e-12)
+    assert centre == pytest.approx(4 * corner_ff(0.5, 0.5, 2.0), rel=1e-12)
 
 
 def test_culled_receivers_get_exactly_zero():
