@@ -454,8 +454,9 @@ class _Watcher:
 
 
 def arrival_for(solver: str, ff, area_m2: np.ndarray, cache: GeometryCache | None, key: str):
-    """The arrival operator K the solver needs: for ``jacobi`` applied from F without forming
-    it (``engine.solve.ArrivalOperator``: no copy of F); for the others K as a CSR matrix,
+    """The arrival operator K the solver needs: for the block solvers (``gmres``,
+    ``jacobi``: ``engine.solve.BLOCK_SOLVERS``) applied from F without forming it
+    (``engine.solve.ArrivalOperator``: no copy of F); for the others K as a CSR matrix,
     kept in the cache beside the geometry."""
     if solver in BLOCK_SOLVERS:
         return ArrivalOperator(ff.matrix, area_m2)
@@ -473,7 +474,7 @@ def solve_components(
 ) -> list[SolveResult]:
     """One radiosity solve per source group (zero light gives zero exitance, unsolved).
 
-    ``arrival``: K as a CSR matrix or an ``engine.solve.ArrivalOperator`` (``jacobi`` only).
+    ``arrival``: K as a CSR matrix or an ``engine.solve.ArrivalOperator`` (``BLOCK_SOLVERS`` only).
     ``progress``: the ``southwell`` solver reports the fraction of unshot flux shot of each
     group's solve through it (stage "solve"); ``watch``: hears its intermediate exitance
     (see ``simulate``'s ``on_exitance``)."""
@@ -522,10 +523,10 @@ def solve_components(
 
 def solve_bands(bands, settings, progress=None, watch: _Watcher | None = None) -> list[list[SolveResult]]:
     """One radiosity solve per colour band and source group: ``bands`` is a list of
-    (components, arrival, rho (n,), area_m2 (n,)) per band. With the ``jacobi`` solver
-    every lit (band, group) column on the same arrival operator goes into one block of
-    sweeps (``jacobi_bands``: K read once per sweep for all of them); the other solvers
-    solve each band as ``solve_components``. Returns [band][group] SolveResults."""
+    (components, arrival, rho (n,), area_m2 (n,)) per band. With a block solver
+    (``gmres``, ``jacobi``: ``engine.solve.BLOCK_SOLVERS``) every lit (band, group) column
+    on the same arrival operator goes into one block (K applied once per iteration for all
+    of them); the other solvers solve each band as ``solve_components``. Returns [band][group] SolveResults."""
     if settings.solver not in BLOCK_SOLVERS:
         out = []
         for band, (c, k, r, a) in enumerate(bands):
