@@ -11,6 +11,7 @@ from ..errors import ResourceLimitError
 from ..patches import PatchSet, build_patches
 from ..rays import RayTracer, ray_offset_m
 from ..scene import Scene
+from .clusters import SEPARATION, HierarchyGather, RootClusters, build_clusters, link_clusters, top_pairs
 from .direct import element_direct_lx, sample_direct, scene_sources
 from .elements import Forest, forest_from_patches
 from .refine import Links, refine_links
@@ -41,6 +42,10 @@ class HierarchySettings:
         so that one setting means the same in a dim room and a bright one
     max_elements : most leaf elements the mesh may grow to (the patches of an adaptive
         run); beyond, ResourceLimitError (the service's bound on work); None: no bound
+    clusters : link far-apart groups of roots once, through coplanar clusters
+        (``clusters``); False: the first candidates are every ordered pair of roots
+        (exhaustive, O(roots²))
+    cluster_separation : a cluster link needs |c_R − c_S| > this × (r_R + r_S) [-]
     """
 
     root_size_m: float = 1.0
@@ -55,6 +60,8 @@ class HierarchySettings:
     direct_tolerance: float | None = None
     link_tolerance: float | None = None
     max_elements: int | None = None
+    clusters: bool = True
+    cluster_separation: float = SEPARATION
 
     def __post_init__(self):
         if self.mesh not in MESHES:
@@ -89,6 +96,15 @@ class HierarchicalSolution:
     oracle: dict = field(default_factory=dict)
     """The tolerances used: ``direct_tolerance_lx`` [lx], ``link_tolerance_lm_m2`` [lm/m²]
     and the mean direct illuminance ``mean_direct_lx`` Ē₀ [lx] they may be relative to."""
+    clusters: RootClusters | None = None
+    """The root clusters (``clusters``), None when linked exhaustively."""
+    cluster_links: Links | None = None
+    """Accepted links between cluster nodes (node space of ``clusters``)."""
+
+    def gather(self) -> HierarchyGather:
+        """The gather operator G (``G @ B``: irradiance collected by every element [lx])
+        of the accepted element and cluster links."""
+        return solution_gather(self.forest, self.links, self.clusters, self.cluster_links)
 
     @property
     def n_elements(self) -> int:
@@ -108,6 +124,23 @@ def patch_reflectance(scene: Scene, patches: PatchSet) -> np.ndarray:
     """(n,) reflectance of each patch's material [-]."""
     rho = np.array([scene.materials[e.material].reflectance for e in patches.elements])
     return rho[patches.element]
+
+
+def solution_gather(
+    forest: Forest, links: Links, clusters: RootClusters | None, cluster_links: Links | None
+) -> HierarchyGather:
+    """``HierarchyGather`` of element links and (with clusters) cluster links."""
+    g = gather_matrix(forest.n, links.receiver, links.source, links.form_factor)
+    if clusters is None or cluster_links is None:
+        return HierarchyGather(g)
+    c = cluster_links
+    return HierarchyGather(g, clusters, gather_matrix(clusters.n_nodes, c.receiver, c.source, c.form_factor))
+
+
+def root_groups(patches: PatchSet) -> np.ndarray:
+    """(n,) a label per patch: one per surface side and normal (a plane, one ρ)."""
+    key = np.column_stack([patches.element, patches.side, np.round(patches.normal, 6)])
+    return np.unique(key, axis=0, return_inverse=True)[1].ravel()
 
 
 def refine_by_direct_light(forest: Forest, tolerance_lx: float, max_level: int, sample) -> None:
@@ -178,19 +211,27 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
     t0 = time.perf_counter()
     e0 = element_direct_lx(forest)
     b = pull(forest, forest.reflectance * e0)
-    roots = np.flatnonzero(forest.level == 0)
-    rr, ss = np.meshgrid(roots, roots, indexing="ij")
-    off = rr != ss
-    links, b = refine_links(forest, rr[off], ss[off], b, can_split, link_tol, tracer, offset, sample)
+    n_roots = int((forest.level == 0).sum())  # roots are elements 0 … n−1
+    clusters, cluster_links = None, None
+    if st.clusters:
+        clusters = build_clusters(forest, root_groups(patches), patches.element[:n_roots], n_roots)
+        stage = link_clusters(
+            clusters, forest, *top_pairs(clusters), clusters.node_values(b[:n_roots]), link_tol, tracer, offset,
+            st.cluster_separation,
+        )  # fmt: skip
+        cluster_links, cand_r, cand_s = stage.links, stage.root_receiver, stage.root_source
+    else:
+        rr, ss = np.meshgrid(np.arange(n_roots), np.arange(n_roots), indexing="ij")
+        off = rr != ss
+        cand_r, cand_s = rr[off], ss[off]
+    links, b = refine_links(forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample)
     t["links"] = time.perf_counter() - t0
     t["solve"] = 0.0
     rounds = 0
     while True:
         t0 = time.perf_counter()
         e0 = element_direct_lx(forest)
-        sol = push_pull(
-            forest, gather_matrix(forest.n, links.receiver, links.source, links.form_factor), e0, st.tolerance
-        )
+        sol = push_pull(forest, solution_gather(forest, links, clusters, cluster_links), e0, st.tolerance)
         b = sol.exitance_lm_m2
         t["solve"] += time.perf_counter() - t0
         rounds += 1
@@ -199,10 +240,23 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
         t0 = time.perf_counter()
         r, s = links.receiver, links.source
         again = (forest.reflectance[r] * links.unoccluded * b[s] > link_tol) & (can_split(r) | can_split(s))
-        if not again.any():
+        cand_r, cand_s = r[again], s[again]
+        if clusters is not None:
+            node_b = clusters.node_values(b[:n_roots])
+            c = cluster_links
+            again_c = clusters.reflectance[c.receiver] * c.unoccluded * node_b[c.source] > link_tol
+            if again_c.any():
+                stage = link_clusters(
+                    clusters, forest, c.receiver[again_c], c.source[again_c], node_b, link_tol, tracer, offset,
+                    st.cluster_separation,
+                )  # fmt: skip
+                cluster_links = Links.concat([c.select(~again_c), stage.links])
+                cand_r = np.concatenate([cand_r, stage.root_receiver])
+                cand_s = np.concatenate([cand_s, stage.root_source])
+        if len(cand_r) == 0:
             t["links"] += time.perf_counter() - t0
             break
-        new, b = refine_links(forest, r[again], s[again], b, can_split, link_tol, tracer, offset, sample)
+        new, b = refine_links(forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample)
         links = Links.concat([links.select(~again), new])
         t["links"] += time.perf_counter() - t0
     leaves = forest.leaves
@@ -224,6 +278,8 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
             "link_tolerance_lm_m2": link_tol,
             "mean_direct_lx": mean_direct_lx,
         },
+        clusters=clusters,
+        cluster_links=cluster_links,
     )
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..contour import contour_form_factor
 from ..rays import RayTracer, ray_offset_m
+from .clusters import SEPARATION, RootClusters, box_corners, shaft_clear
 from .elements import Forest
 from .solve import pull
 
@@ -75,6 +76,78 @@ def _visible_fraction(
     return out
 
 
+def point_kernel_terms(
+    cl: RootClusters, s: np.ndarray, points_m: np.ndarray, normals: np.ndarray
+) -> np.ndarray:
+    """(k, 4) w_j A_s K(p, q_j) [-] from points (k, 3) [m] facing ``normals`` (k, 3) to the
+    quadrature points j of nodes s (k,) (``clusters``), cosines clipped at 0: their sum is
+    F̂(p → s)."""
+    d = cl.quad_m[s] - points_m[:, None, :]  # (k, 4, 3)
+    d2 = np.einsum("kjx,kjx->kj", d, d)
+    cos_p = np.maximum(np.einsum("kjx,kx->kj", d, normals), 0.0)
+    cos_s = np.maximum(-np.einsum("kjx,kx->kj", d, cl.normal[s]), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(d2 > 0, cos_p * cos_s / (np.pi * d2 * d2), 0.0)
+    return cl.area_m2[s][:, None] * cl.quad_w[s] * k
+
+
+def point_cluster_stage(
+    cl: RootClusters,
+    node_exitance: np.ndarray,
+    origin_m: np.ndarray,
+    normals: np.ndarray,
+    tracer: RayTracer,
+    offset_m: float,
+    tolerance_lx: float,
+    separation: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Sensor links to cluster nodes, from every point to every surface-side top, refined
+    down the cluster tree as element links are (``clusters``): a link to a cluster is
+    accepted when the point is more than ``separation`` × its radius from its centroid and
+    F̂(p → s) B_s ≤ ``tolerance_lx``, its form factor the kernel terms whose shadow ray
+    (to the ray point of each quadrature point) arrives; a root reached goes on to the
+    element stage.
+
+    node_exitance : (n+c, g) B of every node per group [lm/m²]
+    returns ((k, g) gathered irradiance [lx], (m,) point and (m,) root of each candidate
+    for the element stage, the number of cluster links)
+    """
+    n = cl.n_roots
+    out = np.zeros((len(origin_m), node_exitance.shape[1]))
+    total = node_exitance.sum(axis=1)
+    i = np.repeat(np.arange(len(origin_m)), len(cl.tops))
+    s = np.tile(cl.tops, len(origin_m))
+    to_i, to_s = [], []
+    links = 0
+    while len(i):
+        corner = np.einsum(
+            "kqx,kx->kq", box_corners(cl.lo_m[s], cl.hi_m[s]) - origin_m[i][:, None, :], normals[i]
+        )
+        ahead = (corner.max(axis=1) > offset_m) & (
+            np.einsum("kx,kx->k", origin_m[i] - cl.centroid_m[s], cl.normal[s]) > offset_m
+        )
+        wholly = corner.min(axis=1) > offset_m
+        i, s, wholly = i[ahead], s[ahead], wholly[ahead]
+        root = s < n
+        to_i.append(i[root])
+        to_s.append(s[root])
+        i, s, wholly = i[~root], s[~root], wholly[~root]
+        terms = point_kernel_terms(cl, s, origin_m[i], normals[i])
+        f0 = terms.sum(axis=1)
+        apart = np.linalg.norm(origin_m[i] - cl.centroid_m[s], axis=1) > separation * cl.radius_m[s]
+        accept = apart & wholly & (f0 > 0) & (f0 * total[s] <= tolerance_lx)
+        sa, pa = s[accept], origin_m[i[accept]]
+        accept[accept] = shaft_clear(cl, cl.lo_m[sa], cl.hi_m[sa], pa, pa, (cl.surface[sa],), offset_m)
+        ki, ks = i[accept], s[accept]
+        f = f0[accept]
+        for c in range(out.shape[1]):
+            out[:, c] += np.bincount(ki, weights=f * node_exitance[ks, c], minlength=len(origin_m))
+        links += len(ki)
+        i = np.repeat(i[~accept], 2)
+        s = cl.children[s[~accept] - n].ravel()
+    return out, np.concatenate(to_i), np.concatenate(to_s), links
+
+
 def gathered_indirect_lx(
     forest: Forest,
     exitance_lm_m2: np.ndarray,
@@ -83,24 +156,34 @@ def gathered_indirect_lx(
     tracer: RayTracer,
     offset_m: float,
     tolerance_lx: float,
+    clusters: RootClusters | None = None,
+    separation: float = SEPARATION,
 ) -> tuple[np.ndarray, int]:
     """(k,) indirect illuminance [lx] at points (k, 3) [m] facing unit ``normals`` (k, 3),
     gathered through the hierarchy (module doc), and the number of links used.
 
     exitance_lm_m2 : (e,) B of every element (``element_exitance_lm_m2``), or (e, g) for g
         source groups at once (the oracle reads their sum); the answer is then (k, g)
+    clusters : the solution's root clusters: links start from every surface-side top and
+        are refined down the clusters first (``point_cluster_stage``); None: from every root
     """
     p = np.asarray(points_m, dtype=float)
     nrm = np.asarray(normals, dtype=float)
     origin = p + offset_m * nrm
-    roots = np.flatnonzero(forest.level == 0)
-    i = np.repeat(np.arange(len(p)), len(roots))
-    s = np.tile(roots, len(p))
     b = np.asarray(exitance_lm_m2, dtype=float)
     cols = b.reshape(len(b), -1)
     total = cols.sum(axis=1)
-    out = np.zeros((len(p), cols.shape[1]))
-    links = 0
+    if clusters is None:
+        roots = np.flatnonzero(forest.level == 0)
+        i = np.repeat(np.arange(len(p)), len(roots))
+        s = np.tile(roots, len(p))
+        out = np.zeros((len(p), cols.shape[1]))
+        links = 0
+    else:
+        node_b = clusters.node_values(cols[: clusters.n_roots])
+        out, i, s, links = point_cluster_stage(
+            clusters, node_b, origin, nrm, tracer, offset_m, tolerance_lx, separation
+        )
     while len(i):
         ok = _in_front(forest, s, origin[i], nrm[i], offset_m)
         i, s = i[ok], s[ok]
@@ -131,5 +214,7 @@ def sensor_illuminance_lx(
     offset = ray_offset_m(solution.patches.diagonal_m)
     b = element_exitance_lm_m2(solution.forest, solution.leaves, solution.exitance_lm_m2)
     e0 = direct_at_points_lx(sources, points_m, normals, tracer, offset)
-    indirect, _ = gathered_indirect_lx(solution.forest, b, points_m, normals, tracer, offset, tolerance_lx)
+    indirect, _ = gathered_indirect_lx(
+        solution.forest, b, points_m, normals, tracer, offset, tolerance_lx, solution.clusters
+    )
     return e0, indirect

@@ -40,7 +40,7 @@ from .elements import MIDPOINTS
 from .method import HierarchicalSolution, HierarchySettings, hierarchical_radiosity
 from .patchset import leaf_patch_set
 from .sensors import gathered_indirect_lx
-from .solve import gather_matrix, push_pull
+from .solve import push_pull
 
 LINK_SHARE = 1 / 25
 """Link tolerance [lm/m²] over the direct-light oracle's [lx]: 30 lx and 1.2 lm/m² for
@@ -174,6 +174,7 @@ def mesh_entry(solution: HierarchicalSolution) -> dict:
         "leaves_per_level": [int(x) for x in levels],
         "leaves_per_surface": {e.name: int(k) for e, k in zip(solution.patches.elements, per, strict=True)},
         "links": len(solution.links),
+        "cluster_links": 0 if solution.cluster_links is None else len(solution.cluster_links),
         **{k: float(v) for k, v in solution.oracle.items()},
     }
 
@@ -211,7 +212,7 @@ def simulate_adaptive_parts(
     report("luminaire groups", 0.0)
     t = time.perf_counter()
     groups = luminaire_groups(scene)
-    gather = gather_matrix(f.n, sol.links.receiver, sol.links.source, sol.links.form_factor)
+    gather = sol.gather()
     names = list(groups)
     if len(names) == 1:  # the one group's E0 is the forest's own samples
         e0 = np.where(f.first_child < 0, element_direct_lx(f), 0.0)[:, None]
@@ -228,7 +229,9 @@ def simulate_adaptive_parts(
     pts, nrm, rows = stacked_sensors(layouts)
     e_point = columns([direct_at_points_lx(groups[g], pts, nrm, tracer, offset) for g in names], len(pts))
     link_tol = sol.oracle["direct_tolerance_lx"] * SENSOR_SHARE
-    ind_point, sensor_links = gathered_indirect_lx(f, b_groups, pts, nrm, tracer, offset, link_tol)
+    ind_point, sensor_links = gathered_indirect_lx(
+        f, b_groups, pts, nrm, tracer, offset, link_tol, sol.clusters
+    )
     per_group = e_point + ind_point
     total = per_group.sum(axis=1)
     results = [
@@ -299,6 +302,7 @@ def simulate_adaptive_parts(
         "leaf_elements": sol.n_elements,
         "deepest_level": int(f.level[sol.leaves].max(initial=0)),
         "links": len(sol.links),
+        "cluster_links": 0 if sol.cluster_links is None else len(sol.cluster_links),
         "sensor_points": len(pts),
         "sensor_links": int(sensor_links),
         "form_factor_rays": int(transport.rays),
