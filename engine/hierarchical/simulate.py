@@ -50,7 +50,9 @@ SENSOR_SHARE = 1 / 100
 room (docs/methods.md: rms 0.127 % against 0.123 % at 0.1 lx, in 40 % less time)."""
 MESH_FIELD = ("settings", "mesh")
 MAX_ROOTS = 4000
-"""Most root patches an adaptive run starts from: its first links are all root pairs."""
+"""Most root patches an adaptive run starts from. Its first links come from the root
+clusters (``clusters``), but every near pair of roots is still evaluated with contour form
+factors and shadow rays; larger floors are not measured yet (docs/methods.md)."""
 
 
 def adaptive_refusal(scene: Scene) -> str | None:
@@ -97,7 +99,7 @@ def check_roots(n_roots: int) -> None:
     if n_roots > MAX_ROOTS:
         raise SceneError(
             ("settings", "patch_size_m"),
-            f"'adaptive' starts from every pair of its {n_roots} root patches (more than {MAX_ROOTS}); "
+            f"'adaptive' links its {n_roots} root patches (more than {MAX_ROOTS}); "
             "raise settings.patch_size_m (the mesh refines below it)",
         )
 
