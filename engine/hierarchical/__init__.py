@@ -1,6 +1,7 @@
 """Coarse-to-fine form factors: hierarchical radiosity (Hanrahan, Salzman & Aupperle 1991)
-with BF link refinement, a direct-light mesh oracle, shadow-ray visibility on the
-project's RayTracer and a gather / push–pull solve; results on the leaf elements.
+with BF link refinement, coplanar root clusters for the first links (Smits, Arvo &
+Greenberg 1994), a direct-light mesh oracle, shadow-ray visibility on the project's
+RayTracer and a gather / push–pull solve; results on the leaf elements.
 
 ``settings.mesh = "adaptive"`` runs it in the pipeline (``simulate``); docs/methods.md
 describes the method as built.
