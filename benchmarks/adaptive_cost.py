@@ -40,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.adaptive_error_split import errors_pct  # noqa: E402
 from benchmarks.engine_bench import in_child, peak_rss_mib  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "adaptive_cost.md"
@@ -101,12 +102,6 @@ def reference(make: str) -> dict:
 
     size = load_scene(SCENES[make]()).settings.resolved().patch_size_m
     return in_child(run_case, make, "uniform", 1, False, {"quality": "high", "patch_size_m": 0.6 * size})
-
-
-def errors_pct(lx, truth) -> tuple[float, float]:
-    """(worst, rms) of |lx − truth| over truth's mean [%]."""
-    e = np.abs(np.asarray(lx) - truth) / truth.mean()
-    return 100 * float(e.max()), 100 * float(np.sqrt(np.mean(e**2)))
 
 
 def main() -> None:
