@@ -13,7 +13,9 @@ A sensor at p with unit normal n reads
   with F̂ the exact unoccluded point-to-polygon form factor (``engine.contour``), exceeds
   ``tolerance_lx`` and s has children (the same BF oracle as element links, stated at a
   point). An accepted link's form factor is F̂ times the fraction of shadow rays from p
-  to a 4 × 4 grid of points on s that arrive.
+  to a 4 × 4 grid of points on s that arrive. With root clusters (``clusters``) the links
+  start from every surface-side top instead and are refined down the cluster tree first
+  (``point_cluster_stage``).
 """
 
 from __future__ import annotations
@@ -96,17 +98,17 @@ def point_cluster_stage(
     node_exitance: np.ndarray,
     origin_m: np.ndarray,
     normals: np.ndarray,
-    tracer: RayTracer,
     offset_m: float,
     tolerance_lx: float,
     separation: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Sensor links to cluster nodes, from every point to every surface-side top, refined
     down the cluster tree as element links are (``clusters``): a link to a cluster is
-    accepted when the point is more than ``separation`` × its radius from its centroid and
-    F̂(p → s) B_s ≤ ``tolerance_lx``, its form factor the kernel terms whose shadow ray
-    (to the ray point of each quadrature point) arrives; a root reached goes on to the
-    element stage.
+    accepted when the cluster lies wholly in front of the point's tangent plane, the point
+    is more than ``separation`` × its radius from its centroid, F̂(p → s) B_s ≤
+    ``tolerance_lx`` and nothing can stand between them (``clusters.shaft_clear``), its
+    form factor the kernel F̂ (no shadow rays); otherwise the cluster is split, and a root
+    reached goes on to the element stage (contour form factors, 16 shadow rays).
 
     node_exitance : (n+c, g) B of every node per group [lm/m²]
     returns ((k, g) gathered irradiance [lx], (m,) point and (m,) root of each candidate
@@ -182,7 +184,7 @@ def gathered_indirect_lx(
     else:
         node_b = clusters.node_values(cols[: clusters.n_roots])
         out, i, s, links = point_cluster_stage(
-            clusters, node_b, origin, nrm, tracer, offset_m, tolerance_lx, separation
+            clusters, node_b, origin, nrm, offset_m, tolerance_lx, separation
         )
     while len(i):
         ok = _in_front(forest, s, origin[i], nrm[i], offset_m)
