@@ -40,7 +40,7 @@ from .elements import MIDPOINTS
 from .method import HierarchicalSolution, HierarchySettings, hierarchical_radiosity
 from .patchset import leaf_patch_set
 from .sensors import gathered_indirect_lx
-from .solve import gather_matrix, push_pull
+from .solve import push_pull
 
 LINK_SHARE = 1 / 25
 """Link tolerance [lm/m²] over the direct-light oracle's [lx]: 30 lx and 1.2 lm/m² for
@@ -50,7 +50,9 @@ SENSOR_SHARE = 1 / 100
 room (docs/methods.md: rms 0.127 % against 0.123 % at 0.1 lx, in 40 % less time)."""
 MESH_FIELD = ("settings", "mesh")
 MAX_ROOTS = 4000
-"""Most root patches an adaptive run starts from: its first links are all root pairs."""
+"""Most root patches an adaptive run starts from. Its first links come from the root
+clusters (``clusters``), but every near pair of roots is still evaluated with contour form
+factors and shadow rays; larger floors are not measured yet (docs/methods.md)."""
 
 
 def adaptive_refusal(scene: Scene) -> str | None:
@@ -97,7 +99,7 @@ def check_roots(n_roots: int) -> None:
     if n_roots > MAX_ROOTS:
         raise SceneError(
             ("settings", "patch_size_m"),
-            f"'adaptive' starts from every pair of its {n_roots} root patches (more than {MAX_ROOTS}); "
+            f"'adaptive' links its {n_roots} root patches (more than {MAX_ROOTS}); "
             "raise settings.patch_size_m (the mesh refines below it)",
         )
 
@@ -174,6 +176,7 @@ def mesh_entry(solution: HierarchicalSolution) -> dict:
         "leaves_per_level": [int(x) for x in levels],
         "leaves_per_surface": {e.name: int(k) for e, k in zip(solution.patches.elements, per, strict=True)},
         "links": len(solution.links),
+        "cluster_links": 0 if solution.cluster_links is None else len(solution.cluster_links),
         **{k: float(v) for k, v in solution.oracle.items()},
     }
 
@@ -211,7 +214,7 @@ def simulate_adaptive_parts(
     report("luminaire groups", 0.0)
     t = time.perf_counter()
     groups = luminaire_groups(scene)
-    gather = gather_matrix(f.n, sol.links.receiver, sol.links.source, sol.links.form_factor)
+    gather = sol.gather()
     names = list(groups)
     if len(names) == 1:  # the one group's E0 is the forest's own samples
         e0 = np.where(f.first_child < 0, element_direct_lx(f), 0.0)[:, None]
@@ -228,7 +231,9 @@ def simulate_adaptive_parts(
     pts, nrm, rows = stacked_sensors(layouts)
     e_point = columns([direct_at_points_lx(groups[g], pts, nrm, tracer, offset) for g in names], len(pts))
     link_tol = sol.oracle["direct_tolerance_lx"] * SENSOR_SHARE
-    ind_point, sensor_links = gathered_indirect_lx(f, b_groups, pts, nrm, tracer, offset, link_tol)
+    ind_point, sensor_links = gathered_indirect_lx(
+        f, b_groups, pts, nrm, tracer, offset, link_tol, sol.clusters
+    )
     per_group = e_point + ind_point
     total = per_group.sum(axis=1)
     results = [
@@ -299,6 +304,7 @@ def simulate_adaptive_parts(
         "leaf_elements": sol.n_elements,
         "deepest_level": int(f.level[sol.leaves].max(initial=0)),
         "links": len(sol.links),
+        "cluster_links": 0 if sol.cluster_links is None else len(sol.cluster_links),
         "sensor_points": len(pts),
         "sensor_links": int(sensor_links),
         "form_factor_rays": int(transport.rays),
