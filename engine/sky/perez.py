@@ -201,16 +201,31 @@ def perez_relative_luminance(
     (possible for some coefficient sets near the horizon) are clipped to 0; 0 below the horizon.
     Several skies at once: sun_dir (h, 3), each coefficient (h, 1), directions (m, 3) ->
     (h, m).
+
+    The gradation term depends on the direction only through cos Z, so it is evaluated once
+    per distinct cos Z (a patch quadrature's nodes share a few altitudes: 48 of MF 1's 5,220
+    nodes) and the indicatrix in place; the values are those of the plain expression, bit
+    for bit (the same operations on the same numbers, in the same order).
     """
     a, b, c, d, e = coefficients
     dirs = np.asarray(directions, dtype=float)
     cz = dirs[..., 2]
     sun = np.asarray(sun_dir, dtype=float)
-    cos_chi = np.clip(dirs @ sun if sun.ndim == 1 else sun @ dirs.T, -1.0, 1.0)
-    chi = np.arccos(cos_chi)
-    grad = 1.0 + a * np.exp(b / np.maximum(cz, PEREZ_MIN_COS_ZENITH))
-    ind = 1.0 + c * np.exp(d * chi) + e * cos_chi**2
-    return np.where(cz > 0, np.maximum(grad * ind, 0.0), 0.0)
+    cos_chi = np.array(np.clip(dirs @ sun if sun.ndim == 1 else sun @ dirs.T, -1.0, 1.0), dtype=float)
+    distinct, where = np.unique(cz.reshape(-1), return_inverse=True)
+    grad = 1.0 + np.multiply(a, np.exp(np.divide(b, np.maximum(distinct, PEREZ_MIN_COS_ZENITH))))
+    out = np.arccos(cos_chi, out=np.empty_like(cos_chi))  # χ, then the indicatrix in place
+    out *= d
+    np.exp(out, out=out)
+    out *= c
+    out += 1.0
+    np.square(cos_chi, out=cos_chi)
+    cos_chi *= e
+    out += cos_chi
+    out *= np.take(grad, where.reshape(cz.shape), axis=-1)
+    np.maximum(out, 0.0, out=out)
+    np.copyto(out, 0.0, where=~(cz > 0))
+    return out
 
 
 @dataclass(frozen=True)

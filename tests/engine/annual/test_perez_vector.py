@@ -150,3 +150,32 @@ def test_any_subdivision_integrates_the_clear_perez_sky(mf):
     )
     # the circumsolar peak lands in the patch that holds the sun
     assert np.argmax(v.luminance_cd_m2[0, : v.ground]) == reinhart_patch_index(d[None, :], mf)[0]
+
+
+def test_perez_relative_luminance_is_the_plain_formula_bit_for_bit():
+    # The sky vectors evaluate the gradation term once per distinct cos Z and the
+    # indicatrix in place (engine/sky/perez.py); the numbers must be exactly those of the
+    # written-out Perez et al. (1993) formula (1 + a e^{b / max(cos Z, 0.01)}) (1 + c e^{d chi}
+    # + e cos^2 chi), clipped at 0 and 0 below the horizon, for several skies at once and
+    # for one sky, on a patch quadrature (repeated altitudes) and on random directions
+    # (some below the horizon).
+    rng = np.random.default_rng(7)
+    q = tregenza_quadrature().directions.reshape(-1, 3)
+    loose = rng.normal(size=(400, 3))
+    cases = 0
+    for dirs in (q, loose / np.linalg.norm(loose, axis=1)[:, None]):
+        sun = rng.normal(size=(12, 3))
+        sun /= np.linalg.norm(sun, axis=1)[:, None]
+        coef = tuple(rng.normal(scale=2.0, size=(12, 1)) for _ in range(5))
+        one = tuple(float(x[3, 0]) for x in coef)
+        cz = dirs[:, 2]
+        for s_dir, k in ((sun, coef), (sun[3], one)):
+            a, b, c, d, e = k
+            cos_chi = np.clip(s_dir @ dirs.T, -1.0, 1.0)
+            plain = (1.0 + a * np.exp(b / np.maximum(cz, 0.01))) * (
+                1.0 + c * np.exp(d * np.arccos(cos_chi)) + e * cos_chi**2
+            )
+            expected = np.where(cz > 0, np.maximum(plain, 0.0), 0.0)
+            assert np.array_equal(perez_relative_luminance(dirs, s_dir, k), expected)
+            cases += (expected == 0).any() and (expected > 0).any()
+    assert cases == 2  # the random directions (both skies) reach below the horizon
