@@ -266,10 +266,8 @@ def dense_factorisation(
     coefficients and the annual sun of one run factorise the system once (n² × 4 B held:
     38 MB at the sidelit office's 3,100 patches)."""
     rho = np.asarray(rho, dtype=float)
-    key = None
-    if cache is not None and cache_key is not None:
-        digest = hashlib.sha256(np.ascontiguousarray(rho).tobytes()).hexdigest()[:16]
-        key = f"dense-lu:{np.dtype(DENSE_LU_DTYPE).name}:{cache_key}:{digest}"
+    key = _system_key("dense-lu", cache, cache_key, rho)
+    if key is not None:
         known = cache.get_extra(key)
         if known is not None:
             return known
@@ -288,6 +286,46 @@ def dense_factorisation(
     if key is not None:
         cache.put_extra(key, lu)
     return lu
+
+
+def _system_key(kind: str, cache: GeometryCache | None, cache_key: str | None, rho: np.ndarray) -> str | None:
+    """The cache extra's key of something derived from the system A = I − ρK of the
+    geometry ``cache_key`` (its dense LU, its adjoint solution), None without a cache."""
+    if cache is None or cache_key is None:
+        return None
+    digest = hashlib.sha256(np.ascontiguousarray(rho, dtype=float).tobytes()).hexdigest()[:16]
+    return f"{kind}:{np.dtype(DENSE_LU_DTYPE).name}:{cache_key}:{digest}"
+
+
+def adjoint_gather(
+    lu,
+    gather: sp.spmatrix,
+    rho: np.ndarray,
+    *,
+    cache: GeometryCache | None = None,
+    cache_key: str | None = None,
+) -> np.ndarray:
+    """Y = A⁻ᵀ Gᵀ (n, s) in the LU's precision: the adjoint solution of every sensor
+    (``dense_factorisation``'s (lu, piv) of A = I − ρK; gather: G (s, n) [lx per lm/m²]).
+
+    Both the sky coefficients (``solve_columns``) and the annual sun
+    (``engine.annual.sun.reflected_at_sensors``) need exactly this (G A⁻¹ E = Yᵀ E for any
+    right-hand sides E): with ``cache`` and ``cache_key`` (as ``dense_factorisation``'s) it
+    is kept among the cache's extras, so one run solves it once (n × s × 4 B: 2 MB at the
+    sidelit office's 3,100 patches and 167 sensors). The same numbers as solving it again,
+    bit for bit: the same LU and the same right-hand sides."""
+    key = _system_key("adjoint-gather", cache, cache_key, rho)
+    if key is not None:
+        known = cache.get_extra(key)
+        if known is not None:
+            return known
+    dtype = lu[0].dtype
+    y = scipy.linalg.lu_solve(
+        lu, sp.csr_matrix(gather).T.astype(dtype).toarray(), trans=1, check_finite=False
+    )
+    if key is not None:
+        cache.put_extra(key, y)
+    return y
 
 
 def _multi_solver(
@@ -360,9 +398,18 @@ def solve_columns(
     if not cols:
         return indirect, exitance, "forward"
     if not with_exitance and s < len(cols):
+        e_t = [e.T.tocsr() for e in direct_patches]
+        if n <= dense and s <= chunk:  # Y of all sensors at once, kept for the annual sun
+            lu = dense_factorisation(arrival, rho, cache=cache, cache_key=cache_key)
+            ry = rho[:, None] * adjoint_gather(lu, gather, rho, cache=cache, cache_key=cache_key).astype(
+                float
+            )
+            for g, et in enumerate(e_t):
+                indirect[g] = (et @ ry).T
+            tell(1.0)
+            return indirect, exitance, "adjoint, dense LU"
         solve, name = _multi_solver(arrival, rho, settings, dense, True, cache, cache_key)
         g_t = gather.T.tocsc()
-        e_t = [e.T.tocsr() for e in direct_patches]
         for lo in range(0, s, chunk):
             hi = min(lo + chunk, s)
             ry = rho[:, None] * solve(g_t[:, lo:hi].toarray())  # ρ Y for these sensors
@@ -499,6 +546,7 @@ __all__ = [
     "SOLVE_MEMORY_BYTES",
     "STAGE",
     "DaylightCoefficients",
+    "adjoint_gather",
     "coefficients_key",
     "daylight_coefficients",
     "dense_factorisation",

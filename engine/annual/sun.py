@@ -54,6 +54,7 @@ from ..daylight import (
     DaylightScene,
     _cell_ray_origins,
     _cell_transmittance,
+    first_hit,
     trace_transmission,
 )
 from ..formfactors import PatchSampler
@@ -63,6 +64,7 @@ from ..sensors import stacked_sensors
 from ..sun import north_east_vectors
 from .coefficients import (
     DENSE_LU_MAX_PATCHES,
+    adjoint_gather,
     dense_factorisation,
     group_names,
     opening_group_of_cells,
@@ -317,15 +319,6 @@ def direct_sun_lx(
         g = _group_of_rays(first, opening_group, k)
         out[g, hh, nn] = direct_normal_lx[hh] * cos[hh, nn] * tau
     return out
-
-
-def first_hit(ds: DaylightScene, origins_m: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """(m,) int64 the first triangle each ray (m, 3), (m, 3) hits, -1 for a miss: the
-    tracer's triangle-only query (no distances), on its threads."""
-    o = np.ascontiguousarray(origins_m, dtype=np.float32)
-    d = np.ascontiguousarray(directions, dtype=np.float32)
-    parts = ds.tracer.map_chunks(lambda a, b: ds.tracer.intersect_serial(o[a:b], d[a:b]), len(o), 1 << 16)
-    return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
 
 
 def _shadow_rays(ds: DaylightScene, origins_m: np.ndarray, directions: np.ndarray):
@@ -1101,8 +1094,8 @@ def reflected_at_sensors(
     lu = dense_factorisation(arrival, rho, cache=cache, cache_key=art.key)
     dtype = lu[0].dtype
     out = np.zeros((k, s, c))
-    if s <= k * c:
-        y = scipy.linalg.lu_solve(lu, gather.T.astype(dtype).toarray(), trans=1, check_finite=False)
+    if s <= k * c:  # Y = A⁻ᵀ Gᵀ, the sky coefficients' own (the cache's)
+        y = adjoint_gather(lu, gather, rho, cache=cache, cache_key=art.key)
         ry = np.asarray(rho, dtype=dtype)[:, None] * y  # (n, s)
         for g, e in enumerate(direct_patches):
             out[g] = (e.T.tocsr() @ ry).T

@@ -335,6 +335,45 @@ def test_dense_lu_is_factorised_once_per_system_in_a_shared_cache(scene, monkeyp
     np.testing.assert_array_equal(alone, first)
 
 
+def test_adjoint_solution_is_solved_once_for_the_sky_and_the_sun(scene, monkeypatch):
+    # With fewer sensors than columns both the sky coefficients and the annual sun need only
+    # Y = A^-T G^T (coefficients.adjoint_gather): given one in-memory GeometryCache, the sun
+    # (engine.annual.sun.reflected_at_sensors) reuses the coefficients' Y, one triangular
+    # solve in all, and both give the numbers of solving alone, bit for bit; the chunked
+    # path (sensors a few at a time, as for memory) agrees to float32's rounding.
+    from engine.annual.sun import reflected_at_sensors
+    from engine.cache import GeometryCache
+    from engine.pipeline import build_geometry, material_arrays
+
+    settings = scene.settings.resolved()
+    art = build_geometry(scene, settings)
+    rho, _ = material_arrays(scene, art.patches)
+    arrival = art.form_factors.arrival_operator(art.patches.area_m2)
+    n, s = art.patches.n_patches, art.gather.weights.shape[0]
+    sky_e0, sun_e0 = [sp_random(n, s + 20)], [sp_random(n, s + 5)]
+    calls = []
+    real = coefficients_module.scipy.linalg.lu_solve
+    monkeypatch.setattr(
+        coefficients_module.scipy.linalg, "lu_solve", lambda *a, **k: calls.append(1) or real(*a, **k)
+    )
+    cache = GeometryCache()
+    sky, _, how = coefficients_module.solve_columns(
+        arrival, rho, sky_e0, art.gather.weights, settings, cache=cache, cache_key=art.key
+    )
+    assert how == "adjoint, dense LU"
+    sun = reflected_at_sensors(art, rho, sun_e0, settings, cache=cache)
+    assert len(calls) == 1
+    sky_alone, _, _ = coefficients_module.solve_columns(arrival, rho, sky_e0, art.gather.weights, settings)
+    sun_alone = reflected_at_sensors(art, rho, sun_e0, settings)
+    assert len(calls) == 3
+    np.testing.assert_array_equal(sky, sky_alone)
+    np.testing.assert_array_equal(sun, sun_alone)
+    chunked, _, _ = coefficients_module.solve_columns(
+        arrival, rho, sky_e0, art.gather.weights, settings, memory_bytes=8 * 6 * n * 10
+    )
+    assert np.abs(chunked - sky).max() <= 1e-6 * np.abs(sky).max()
+
+
 def sp_random(n: int, columns: int):
     """A seeded sparse (n, columns) right-hand side E₀ [lx]."""
     import scipy.sparse as sp
