@@ -265,6 +265,15 @@ def daylight_scene(
     )
 
 
+def first_hit(ds: DaylightScene, origins_m: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(m,) int64 the first triangle each ray (m, 3), (m, 3) hits, -1 for a miss: the
+    tracer's triangle-only query (no distances), on its threads."""
+    o = np.ascontiguousarray(origins_m, dtype=np.float32)
+    d = np.ascontiguousarray(directions, dtype=np.float32)
+    parts = ds.tracer.map_chunks(lambda a, b: ds.tracer.intersect_serial(o[a:b], d[a:b]), len(o), 1 << 16)
+    return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
+
+
 def trace_transmission(
     ds: DaylightScene, origins_m: np.ndarray, directions: np.ndarray, wanted_first=None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -665,15 +674,31 @@ def _one_hot(index: np.ndarray, n: int):
 def _open_sky_rays(ds: DaylightScene, points_m: np.ndarray, normals: np.ndarray, rays: int, seed: int):
     """Path (b)'s rays: cosine-weighted directions (m·rays, 3), rays per receiver
     consecutive, and each ray's τ if it leaves the scene without entering through an
-    opening, else 0 (m·rays,)."""
+    opening, else 0 (m·rays,).
+
+    ``trace_transmission(wanted_first=-1)``'s numbers, found with a first triangle-only
+    pass (``first_hit``): a ray whose first hit is opaque has τ = 0, one whose first hit is
+    glazing or a hole crossed the way that enters an opening is dropped (0), one that hits
+    nothing leaves with τ = 1; only the rays first crossing glazing or a hole the other way
+    are followed further. In a closed room every ray is settled by the first pass.
+    """
     m = len(points_m)
     samples = ShiftedSobol(rays, 2, m, seed, stream=3)
     frames = Frames(normals)
     idx = np.arange(m)
-    dirs = frames.cosine_directions(idx, *samples.dims(idx, (0, 1))).astype(float)
-    origins = np.broadcast_to((points_m + ds.offset_m * normals)[:, None, :], dirs.shape)
-    tau, first = trace_transmission(ds, origins.reshape(-1, 3), dirs.reshape(-1, 3), wanted_first=-1)
-    return dirs.reshape(-1, 3), np.where(first < 0, tau, 0.0)
+    dirs = frames.cosine_directions(idx, *samples.dims(idx, (0, 1))).astype(float).reshape(-1, 3)
+    origins = np.broadcast_to((points_m + ds.offset_m * normals)[:, None, :], (m, rays, 3)).reshape(-1, 3)
+    tri = first_hit(ds, origins, dirs)
+    seen = (tri < 0).astype(float)
+    hit = np.flatnonzero(tri >= 0)
+    t = tri[hit]
+    cos = np.einsum("ij,ij->i", dirs[hit], ds.tri_normal[t])
+    enters = np.where(cos < 0, ds.tri_front_opening[t], ds.tri_back_opening[t])
+    go = hit[(ds.tri_tau[t] > 0) & (enters < 0)]  # crossed without entering an opening
+    if len(go):
+        tau, first = trace_transmission(ds, origins[go], dirs[go], wanted_first=-1)
+        seen[go] = np.where(first < 0, tau, 0.0)
+    return dirs, seen
 
 
 def open_sky_lx(
