@@ -40,15 +40,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cache import GeometryCache
 from ..errors import SceneError
 from ..glare.annual import AnnualGlare, annual_glare, observer_sensor_name, with_observer_sensors
+from ..pipeline import progress_reporter
 from ..scene import Annual, Scene
 from ..sensors import sensor_layouts, sensor_point_areas_m2
+from .coefficients import daylight_coefficients
 from .metrics.da import continuous_daylight_autonomy_pct, daylight_autonomy_pct
 from .metrics.en17037 import daylight_hours_centred_on_noon, daylight_provision
 from .metrics.leed import leed_v41_daylight_option1
 from .metrics.lm83 import annual_sunlight_exposure, spatial_daylight_autonomy
 from .metrics.udi import useful_daylight_illuminance
+from .perez_vector import perez_sky_vectors
 from .schedule import Occupancy, occupancy_between, occupancy_from_mask, occupancy_hours
 from .shading import ShadeSchedule
 from .split import (
@@ -61,6 +65,7 @@ from .split import (
     place_chunks,
     sensor_chunks,
 )
+from .sun import hourly_sun_light
 from .weather import Weather, standard_utc_offset_h, sun_positions
 
 Progress = Callable[[str, float], None]
@@ -332,9 +337,6 @@ def simulate_annual(
             return simulate_annual(
                 scene, weather, progress=progress, cancel=cancel, cache_dir=tmp, sensor_chunk=sensor_chunk
             )
-    from ..cache import GeometryCache
-    from ..pipeline import progress_reporter
-
     report = progress_reporter(progress, cancel)
     scene = with_eyes(check_annual(scene))
     cache = cache if cache is not None else GeometryCache(cache_dir)
@@ -373,10 +375,6 @@ def annual_light(
     check_time_zone(annual, weather)
     occupancy_of(annual, weather)  # a bad schedule fails before any computation
     groups_in = window_groups(annual)
-    from ..cache import GeometryCache
-    from .coefficients import daylight_coefficients
-    from .perez_vector import perez_sky_vectors
-    from .sun import hourly_sun_light
 
     cache = cache if cache is not None else GeometryCache(cache_dir)
     cache_dir = cache_dir if cache_dir is not None else getattr(cache, "directory", None)
