@@ -334,6 +334,12 @@ at MF 4's 2305 bins (about 28 each)."""
 CLEAR_SEASONS = ((12, 1, 2), (3, 4, 5), (6, 7, 8), (9, 10, 11))
 
 
+BUSY_LOAD_PER_CORE = 2.0
+"""Above this load average per usable core (before or after the run) the speed target is
+not judged: Radiance's stages and Heliodon's runs follow each other, so they meet
+different loads and their ratio measures the machine as much as the programs."""
+
+
 def default_epw() -> Path:
     """The Chicago TMY3 EPW beside the repository (../shared/data/weather/)."""
     root = Path(__file__).resolve().parents[1]
@@ -799,9 +805,17 @@ def report(
         lines += [f"Heliodon: not run ({hel_error})", ""]
     else:
         cold = _median([r["seconds"] for r in hel["cold"]])
+        cores = len(os.sched_getaffinity(0))
+        peak_load = max(args.load_before[0], args.load_after[0])
+        verdict = "met" if base / cold >= 2.5 else "NOT met"
+        if peak_load > BUSY_LOAD_PER_CORE * cores:  # the two sides ran under different loads
+            verdict = (
+                f"not judged: load average up to {peak_load:.1f} on {cores} cores "
+                "(each side's time depends on the load it met); re-run on an idle machine"
+            )
         lines.append(
             f"Target: Heliodon {args.quality} cold ≥ 2.5× faster than Radiance two-phase MF1: "
-            f"{base / cold:.2f}× → {'met' if base / cold >= 2.5 else 'NOT met'}"
+            f"{base / cold:.2f}× → {verdict}"
         )
         lines.append("")
     doc["end_to_end_rows"] = e2e_rows
