@@ -14,6 +14,7 @@ Two methods, selectable in settings:
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass
 
 import numpy as np
@@ -243,6 +244,7 @@ def count_hits(
         front_normal = np.ascontiguousarray(through.tri_normal, dtype=np.float32)
         side = np.ascontiguousarray(through.tri_side, dtype=np.int32)
         crossable = through.crossable
+    crossings = through is not None and bool(crossable.any())  # else every ray stops at its hit
     escape = np.zeros(n_emitters)
     back = np.zeros(n_emitters)
     done = [0]
@@ -261,7 +263,7 @@ def count_hits(
                 tri, d, front_normal, side, k, weights, n
             )
         extra = None
-        if through is not None:
+        if crossings:
             cross = np.flatnonzero(tri >= 0)
             cross = cross[crossable[tri[cross]]]
             if len(cross):
@@ -305,24 +307,47 @@ def count_hits(
     return Hits(m, None if merge_via else triples(0), triples(1), escape, back)
 
 
+def fresh_array(count: int, dtype) -> np.ndarray:
+    """An uninitialised (count,) array on fresh anonymous memory with transparent huge
+    pages declined (``madvise(MADV_NOHUGEPAGE)``), where the platform has them.
+
+    numpy advises huge pages for every allocation of 4 MiB or more; where the kernel then
+    compacts memory on the first touch of each 2 MiB page (``defrag = madvise``, the common
+    default), writing a fresh 300 MiB array cost 3.3 s of CPU on the shared 2-core machine
+    against 0.14 s on 4 KiB pages (``benchmarks/results/scale_bench.md``). The CSR arrays
+    of the form factors are written once, in order, so huge pages buy them nothing.
+    Untouched pages take no memory, as with ``np.empty``.
+    """
+    dtype = np.dtype(dtype)
+    nbytes = max(int(count), 1) * dtype.itemsize
+    flags = getattr(mmap, "MAP_PRIVATE", None), getattr(mmap, "MAP_ANONYMOUS", None)
+    if None in flags:  # pragma: no cover - not POSIX
+        return np.empty(count, dtype=dtype)
+    buf = mmap.mmap(-1, nbytes, flags=flags[0] | flags[1])
+    if hasattr(mmap, "MADV_NOHUGEPAGE"):
+        buf.madvise(mmap.MADV_NOHUGEPAGE)
+    return np.frombuffer(buf, dtype=dtype, count=count)
+
+
 class _Entries:
     """A growing pair of CSR arrays (int32 columns, float64 values) on a buffer reserved at
     an upper bound: untouched pages of a fresh allocation take no memory, so only the
-    entries written are resident; it grows by copying if the bound was too low."""
+    entries written are resident; it grows by copying if the bound was too low. The
+    buffers are ``fresh_array``s (no huge-page compaction on first touch)."""
 
     def __init__(self, capacity: int, index_type):
-        self.indices = np.empty(max(capacity, 1), dtype=index_type)
-        self.data = np.empty(max(capacity, 1), dtype=np.float64)
+        self.indices = fresh_array(max(capacity, 1), index_type)
+        self.data = fresh_array(max(capacity, 1), np.float64)
         self.size = 0
 
     def extend(self, cols: np.ndarray, values: np.ndarray) -> None:
         end = self.size + len(cols)
         if end > len(self.data):  # past the bound: grow (rare; only hits beyond panes)
             cap = max(end, 2 * len(self.data))
-            self.indices = np.concatenate(
-                [self.indices[: self.size], np.empty(cap - self.size, self.indices.dtype)]
-            )
-            self.data = np.concatenate([self.data[: self.size], np.empty(cap - self.size)])
+            indices, data = fresh_array(cap, self.indices.dtype), fresh_array(cap, np.float64)
+            indices[: self.size] = self.indices[: self.size]
+            data[: self.size] = self.data[: self.size]
+            self.indices, self.data = indices, data
         self.indices[self.size : end] = cols
         self.data[self.size : end] = values
         self.size = end

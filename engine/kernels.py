@@ -23,6 +23,10 @@ def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, of
     per-patch Cranley–Patterson shifts (dimension 0, the triangle choice, is unused here);
     origin, edge_u, edge_v, t1, t2, normal : (n, 3) float32; offset : ray offset [m]
     origins_out, dirs_out : (k * r, 3) float32, filled in emitter-major order
+
+    Each patch's frame is read once into locals: the compiler cannot keep it in registers
+    itself (the outputs might alias the inputs), and re-reading it per ray cost a third of
+    the kernel's time. Per ray, the arithmetic is the same expressions in the same order.
     """
     r = base.shape[1]
     two_pi = 2.0 * np.pi
@@ -30,14 +34,22 @@ def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, of
     # angle-sum identities, with no trigonometry per ray
     cb = np.cos(two_pi * base[4]).astype(np.float32)
     sb = np.sin(two_pi * base[4]).astype(np.float32)
+    b1, b2, b3 = base[1], base[2], base[3]
     for a in range(idx.shape[0]):
         p = idx[a]
         cs = np.float32(np.cos(two_pi * shift[4, p]))
         ss = np.float32(np.sin(two_pi * shift[4, p]))
+        s1, s2, s3 = shift[1, p], shift[2, p], shift[3, p]
+        o0, o1, o2 = origin[p, 0], origin[p, 1], origin[p, 2]
+        eu0, eu1, eu2 = edge_u[p, 0], edge_u[p, 1], edge_u[p, 2]
+        ev0, ev1, ev2 = edge_v[p, 0], edge_v[p, 1], edge_v[p, 2]
+        a0, a1, a2 = t1[p, 0], t1[p, 1], t1[p, 2]
+        c0, c1, c2 = t2[p, 0], t2[p, 1], t2[p, 2]
+        n0, n1, n2 = normal[p, 0], normal[p, 1], normal[p, 2]
         for j in range(r):
-            u1 = base[1, j] + shift[1, p]
-            u2 = base[2, j] + shift[2, p]
-            u3 = base[3, j] + shift[3, p]
+            u1 = b1[j] + s1
+            u2 = b2[j] + s2
+            u3 = b3[j] + s3
             if u1 >= 1:
                 u1 -= 1
             if u2 >= 1:
@@ -49,11 +61,12 @@ def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, of
             x = rad * (cb[j] * cs - sb[j] * ss)
             y = rad * (sb[j] * cs + cb[j] * ss)
             i = a * r + j
-            for c in range(3):
-                origins_out[i, c] = (
-                    origin[p, c] + u1 * edge_u[p, c] + u2 * edge_v[p, c] + offset * normal[p, c]
-                )
-                dirs_out[i, c] = x * t1[p, c] + y * t2[p, c] + z * normal[p, c]
+            origins_out[i, 0] = o0 + u1 * eu0 + u2 * ev0 + offset * n0
+            origins_out[i, 1] = o1 + u1 * eu1 + u2 * ev1 + offset * n1
+            origins_out[i, 2] = o2 + u1 * eu2 + u2 * ev2 + offset * n2
+            dirs_out[i, 0] = x * a0 + y * c0 + z * n0
+            dirs_out[i, 1] = x * a1 + y * c1 + z * n1
+            dirs_out[i, 2] = x * a2 + y * c2 + z * n2
 
 
 @njit(nogil=True, cache=True)
@@ -66,9 +79,13 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
     returns (entries per row (k,), columns (m,) int32 in order of first hit within each
     row (deterministic, not sorted), fractions count / rays (m,) float64, misses per row
     (k,), back-face hits per row (k,))
+
+    Two passes per row: first the patch seen by each ray (independent iterations, so the
+    processor overlaps their cache misses on the triangle arrays), then the counts.
     """
-    scratch = np.zeros(n, np.int64)
+    scratch = np.zeros(n, np.int32)
     touched = np.empty(rays, np.int32)
+    seen = np.empty(rays, np.int32)
     per_row = np.zeros(k, np.int64)
     cols = np.empty(k * rays, np.int32)
     fractions = np.empty(k * rays, np.float64)
@@ -76,22 +93,28 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
     back = np.zeros(k, np.int64)
     pos = 0
     for row in range(k):
-        seen_here = 0
+        first = row * rays
+        misses = 0
         for j in range(rays):
-            i = row * rays + j
+            i = first + j
             t = tri[i]
             if t < 0:
-                escape[row] += 1
-                continue
-            dot = (
-                dirs[i, 0] * front_normal[t, 0]
-                + dirs[i, 1] * front_normal[t, 1]
-                + dirs[i, 2] * front_normal[t, 2]
-            )
-            s = side[t, 0] if dot < 0 else side[t, 1]
-            if s < 0:
+                misses += 1
+                seen[j] = -1
+            else:
+                dot = (
+                    dirs[i, 0] * front_normal[t, 0]
+                    + dirs[i, 1] * front_normal[t, 1]
+                    + dirs[i, 2] * front_normal[t, 2]
+                )
+                seen[j] = side[t, 0] if dot < 0 else side[t, 1]
+        seen_here = 0
+        backs = 0
+        for j in range(rays):
+            s = seen[j]
+            if s < 0:  # a miss (counted above), -2 a black back face, -3 a hole
                 if s == -2:
-                    back[row] += 1
+                    backs += 1
                 continue
             if scratch[s] == 0:
                 touched[seen_here] = s
@@ -104,7 +127,9 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
             scratch[col] = 0
             pos += 1
         per_row[row] = seen_here
-    return per_row, cols[:pos].copy(), fractions[:pos].copy(), escape, back
+        escape[row] = misses
+        back[row] = backs
+    return per_row, cols[:pos], fractions[:pos], escape, back
 
 
 @njit(nogil=True, cache=True)
