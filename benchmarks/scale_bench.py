@@ -10,18 +10,28 @@ The floor is 30 × 20 × 3 m with 6 × 4 ceiling panels in 4 switching zones (4 
 groups: 4 solves in one block of Jacobi sweeps) and a 6 × 4 grid of desks; only the patch
 size changes between sizes (a uniform mesh). Each size runs in a fresh child process
 (multiprocessing "spawn"), so its peak RSS is its own high-water mark. In the child:
-``simulate()`` runs ``runs`` times (medians of the stage times), then the paired ratio of
-``engine_bench.paired_stage_and_raw``: the stage's own rays, precomputed, traced raw by
-Embree on the same tracer, then ``hemisphere_form_factors`` — ratio = the stage's rays/s
-÷ the better raw rays/s (target ≥ 0.8 at every size). The machine's load average is
-printed: on a shared machine the times are pessimistic and the tables are to be re-run
-on an idle one.
+``simulate()`` runs ``runs`` times (medians of the stage times), then the paired ratio
+(``paired_row_blocks``): the patches in 4 row blocks, and for each block, in alternating
+order, the form-factor stage on those rows (``hemisphere_form_factors(rows=)``, its setup
+included) and raw Embree on the very rays the stage traces for them
+(``engine.formfactors.hemisphere_ray_maker``, generated untimed 2^22 rays at a time, traced
+in the same order in CHUNK_RAYS chunks of ``intersect_serial`` on the tracer's threads),
+all on one tracer: ratio = the stage's rays/s ÷ raw rays/s over all blocks (target ≥ 0.8
+at every size). Every ray of the stage is traced raw, in short alternations, so a load that
+drifts during the run touches both sides alike; the CPU ratio (raw CPU-s per ray ÷ the
+stage's) is printed too: it does not depend on the load. ``--profile N`` prints where the
+stage's CPU time goes at N patches (cProfile on one thread). The machine's load average is
+printed: on a shared machine the times are pessimistic and the tables are to be re-run on
+an idle one.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import os
+import pstats
 import statistics
 import sys
 import time
@@ -31,6 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
 from benchmarks.engine_bench import (  # noqa: E402
     MIB,
     STAGES,
@@ -38,10 +50,13 @@ from benchmarks.engine_bench import (  # noqa: E402
     format_table,
     in_child,
     machine_info,
-    paired_stage_and_raw,
     peak_rss_mib,
+    timed,
 )
+from engine.formfactors import hemisphere_form_factors, hemisphere_ray_maker  # noqa: E402
+from engine.patches import build_patches  # noqa: E402
 from engine.pipeline import simulate  # noqa: E402
+from engine.rays import CHUNK_RAYS, RayTracer  # noqa: E402
 from engine.rooms import desk_surfaces, office  # noqa: E402
 from engine.scene import Scene  # noqa: E402
 
@@ -54,7 +69,8 @@ SIZES = {10000: 0.41, 50000: 0.182, 100000: 0.128, 200000: 0.0905}
 RUNS = {10000: 3, 50000: 2, 100000: 1, 200000: 1}
 RATIO_TARGET = 0.8
 E2E_TARGET = (100000, 30.0, 2048.0)  # patches, seconds, MiB
-RAW_MAX_RAYS = 1 << 23
+RAW_SUB_RAYS = 1 << 22  # raw rays generated (untimed) and then traced at a time
+ROW_BLOCKS = 4
 RESULTS = ROOT / "benchmarks" / "results" / "scale_bench.md"
 
 
@@ -78,7 +94,58 @@ def open_plan_floor(patch_size_m: float) -> dict:
     return doc
 
 
-def size_case(patch_size_m: float, runs: int, raw_max_rays: int, pairs: int) -> dict:
+def paired_row_blocks(patches, rays_per_patch: int, seed: int, passes: int, blocks: int = ROW_BLOCKS) -> dict:
+    """The form-factor stage and raw Embree on the same rays, alternating row block by row
+    block, on one tracer (see the module doc). Returns totals over all blocks and passes."""
+    n, r = patches.n_patches, int(rays_per_patch)
+    tracer = RayTracer(patches.vertices_m, patches.triangles)
+    make_rays = hemisphere_ray_maker(patches, r, seed)
+    tracer.intersect_serial(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))  # commit the BVH
+    cuts = np.linspace(0, n, blocks + 1).astype(int)
+    sub = max(1, RAW_SUB_RAYS // r)
+    tot = {"raw_s": 0.0, "raw_cpu_s": 0.0, "ff_s": 0.0, "ff_cpu_s": 0.0, "rays": 0}
+    nnz = 0
+
+    def raw(a: int, b: int) -> None:
+        for s0 in range(a, b, sub):
+            o, d = make_rays(np.arange(s0, min(s0 + sub, b)))
+
+            def chunk(x: int, y: int, o=o, d=d) -> None:
+                tracer.intersect_serial(o[x:y], d[x:y])
+
+            wall, cpu, _ = timed(lambda o=o, chunk=chunk: tracer.map_chunks(chunk, len(o), CHUNK_RAYS))
+            tot["raw_s"] += wall
+            tot["raw_cpu_s"] += cpu
+
+    def stage(a: int, b: int) -> None:
+        nonlocal nnz
+        wall, cpu, ff = timed(lambda: hemisphere_form_factors(patches, tracer, r, seed, rows=slice(a, b)))
+        tot["ff_s"] += wall
+        tot["ff_cpu_s"] += cpu
+        nnz += ff.matrix.nnz
+
+    for p in range(passes):
+        for k in range(blocks):
+            a, b = int(cuts[k]), int(cuts[k + 1])
+            for step in (raw, stage) if (p * blocks + k) % 2 == 0 else (stage, raw):
+                step(a, b)
+            tot["rays"] += (b - a) * r
+    raw_rate, ff_rate = tot["rays"] / tot["raw_s"], tot["rays"] / tot["ff_s"]
+    return {
+        **tot,
+        "raw_rays_per_s": raw_rate,
+        "ff_rays_per_s": ff_rate,
+        "ratio": ff_rate / raw_rate,
+        "cpu_ratio": tot["raw_cpu_s"] / tot["ff_cpu_s"],
+        "raw_cores_busy": tot["raw_cpu_s"] / tot["raw_s"],
+        "ff_cores_busy": tot["ff_cpu_s"] / tot["ff_s"],
+        "passes": passes,
+        "blocks": blocks,
+        "ff_nnz": nnz // passes,
+    }
+
+
+def size_case(patch_size_m: float, runs: int, passes: int) -> dict:
     """One size in this (child) process: simulate() ``runs`` times, then the paired ratio."""
     scene = Scene.model_validate(open_plan_floor(patch_size_m))
     base = peak_rss_mib()
@@ -95,7 +162,7 @@ def size_case(patch_size_m: float, runs: int, raw_max_rays: int, pairs: int) -> 
         del sol
     peak = peak_rss_mib()
     settings = scene.settings.resolved()
-    paired = paired_stage_and_raw(patches, settings.rays_per_patch, settings.seed, raw_max_rays, pairs)
+    paired = paired_row_blocks(patches, settings.rays_per_patch, settings.seed, passes)
     return {
         "patches": counts["patches"],
         "rays_per_patch": settings.rays_per_patch,
@@ -110,6 +177,26 @@ def size_case(patch_size_m: float, runs: int, raw_max_rays: int, pairs: int) -> 
     }
 
 
+def profile_stage(target_patches: int, top: int = 14) -> str:
+    """Where the form-factor stage's CPU time goes at about ``target_patches`` patches:
+    cProfile (timer: this thread's CPU time, so other processes' load does not count) of
+    the stage on a one-thread tracer, where every step of the stage runs on this thread."""
+    scene = Scene.model_validate(open_plan_floor(SIZES[target_patches]))
+    settings = scene.settings.resolved()
+    patches = build_patches(scene, settings.patch_size_m)
+    tracer = RayTracer(patches.vertices_m, patches.triangles, threads=1)
+    r, seed = settings.rays_per_patch, settings.seed
+    hemisphere_form_factors(patches, tracer, r, seed, rows=slice(0, 64))  # commit the BVH, load the kernels
+    prof = cProfile.Profile(time.thread_time)
+    prof.enable()
+    hemisphere_form_factors(patches, tracer, r, seed)
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
+    head = f"form-factor stage profile (thread CPU time, 1 thread): {patches.n_patches} patches × {r} rays"
+    return head + "\n" + buf.getvalue()
+
+
 def tables(results: list[dict]) -> list[str]:
     head = ["patches", "runs", "ff rays", *(f"{s} [s]" for s in STAGES), "other [s]", "e2e [s]"]
     head += [
@@ -117,6 +204,7 @@ def tables(results: list[dict]) -> list[str]:
         "paired ff rays/s",
         "raw rays/s",
         "ratio",
+        "CPU ratio",
         "iters",
         "peak RSS [MiB]",
         "B/(patch·ray)",
@@ -124,7 +212,6 @@ def tables(results: list[dict]) -> list[str]:
     rows = []
     for r in results:
         m, p = r["median_s"], r["paired"]
-        raw = max(p["raw_intersect_rays_per_s"], p["raw_chunks_rays_per_s"])
         delta = (r["peak_rss_mib"] - r["base_rss_mib"]) * MIB
         rows.append(
             [
@@ -136,8 +223,9 @@ def tables(results: list[dict]) -> list[str]:
                 f"{m['end_to_end']:.2f}",
                 f"{r['form_factor_rays'] / m['form_factors'] / 1e6:.2f}M",
                 f"{p['ff_rays_per_s'] / 1e6:.2f}M",
-                f"{raw / 1e6:.2f}M",
+                f"{p['raw_rays_per_s'] / 1e6:.2f}M",
                 f"{p['ratio']:.2f}",
+                f"{p['cpu_ratio']:.2f}",
                 str(r["iterations"]),
                 f"{r['peak_rss_mib']:.0f}",
                 f"{delta / r['form_factor_rays']:.1f}",
@@ -165,7 +253,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="smoke run: the 10k size, one run, no file written")
     ap.add_argument("--sizes", type=int, nargs="+", choices=sorted(SIZES), help="target patch counts")
     ap.add_argument("--out", type=Path, default=RESULTS, help="write the table here")
+    ap.add_argument(
+        "--profile", type=int, choices=sorted(SIZES), help="print the stage's CPU profile at this size"
+    )
     args = ap.parse_args(argv)
+    if args.profile:
+        print(in_child(profile_stage, args.profile))
+        return 0
     sizes = [10000] if args.quick else (args.sizes or list(SIZES))
     info = machine_info()
     lines = [
@@ -181,8 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     for n in sizes:
         runs = 1 if args.quick else RUNS[n]
         print(f"… {n} patches (patch_size_m = {SIZES[n]}, {runs} run(s))", file=sys.stderr, flush=True)
-        raw = 1 << 20 if args.quick else RAW_MAX_RAYS
-        results.append(in_child(size_case, SIZES[n], runs, raw, 1 if args.quick or n >= 100000 else 2))
+        results.append(in_child(size_case, SIZES[n], runs, 1 if args.quick or n >= 100000 else 2))
     after = os.getloadavg()
     lines.append(
         f"load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in before)}; "
@@ -196,8 +289,10 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         "",
         "Stage times: medians over 'runs' simulate() calls (timings_s of the result document). Paired: "
-        "the stage's rays traced raw then the stage on one tracer, "
-        "ratio = stage rays/s ÷ raw rays/s. B/(patch·ray) = (peak − RSS after scene validation) ÷ form-factor rays.",
+        f"{ROW_BLOCKS} row blocks, each traced raw (the stage's own rays, same order) and by the stage, "
+        "alternating, on one tracer; ratio = stage rays/s ÷ raw rays/s over all of them; CPU ratio = raw CPU-s "
+        "÷ stage CPU-s for the same rays (load-independent). "
+        "B/(patch·ray) = (peak − RSS after scene validation) ÷ form-factor rays.",
         *tables(results),
     ]
     print("\n".join(lines))

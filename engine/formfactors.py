@@ -384,6 +384,40 @@ def gather_row_blocks(
     return sp.csr_matrix((entries.data[:nnz], entries.indices[:nnz], ptr), shape=(n_rows, n))
 
 
+def hemisphere_ray_maker(patches: PatchSet, rays_per_patch: int, seed: int):
+    """The rays of ``hemisphere_form_factors``: ``make_rays(idx (k,)) -> (origins_m (k * r,
+    3), directions (k * r, 3))``, float32, emitter-major, ``r = rays_per_patch``. Stratified
+    points on each patch and cosine-weighted directions from one scrambled Sobol' set with
+    the patch's own seeded shift, origins offset along the normal (``ray_offset_m``); the
+    same rays for a patch whatever else is asked for (benchmarks trace them raw with it)."""
+    n = patches.n_patches
+    r = int(rays_per_patch)
+    samples = ShiftedSobol(r, 5, n, seed, stream=1)
+    offset = np.float32(ray_offset_m(patches.diagonal_m))
+    frames = Frames(patches.normal)
+    sampler = PatchSampler(patches)
+    quad = sampler.quad
+
+    def make_rays(idx):
+        origins = np.empty((len(idx) * r, 3), dtype=np.float32)
+        dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
+        hemisphere_rays(
+            idx, samples.base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
+            frames.t1, frames.t2, frames.normal, offset, origins, dirs,
+        )  # fmt: skip
+        other = np.flatnonzero(~quad[idx])
+        if len(other):  # patches that are not parallelograms: pick a triangle, then a point
+            sub = idx[other]
+            u = samples.dims(sub, (0, 1, 2, 3, 4))
+            pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
+            rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
+            origins[rows] = pts.reshape(-1, 3)
+            dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
+        return origins, dirs
+
+    return make_rays
+
+
 def hemisphere_form_factors(
     patches: PatchSet,
     tracer: RayTracer,
@@ -405,30 +439,7 @@ def hemisphere_form_factors(
     n = patches.n_patches
     r = int(rays_per_patch)
     first, stop = row_range(rows, n)
-    samples = ShiftedSobol(r, 5, n, seed, stream=1)
-    offset = np.float32(ray_offset_m(patches.diagonal_m))
-    frames = Frames(patches.normal)
-    sampler = PatchSampler(patches)
-
-    quad = sampler.quad
-
-    def make_rays(idx):
-        origins = np.empty((len(idx) * r, 3), dtype=np.float32)
-        dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
-        hemisphere_rays(
-            idx, samples.base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
-            frames.t1, frames.t2, frames.normal, offset, origins, dirs,
-        )  # fmt: skip
-        other = np.flatnonzero(~quad[idx])
-        if len(other):  # patches that are not parallelograms: pick a triangle, then a point
-            sub = idx[other]
-            u = samples.dims(sub, (0, 1, 2, 3, 4))
-            pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
-            rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
-            origins[rows] = pts.reshape(-1, 3)
-            dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
-        return origins, dirs
-
+    make_rays = hemisphere_ray_maker(patches, r, seed)
     hits = count_hits(
         patches, tracer, stop - first, r, make_rays, progress=progress, stage="form factors",
         through=through, first=first, merge_via=True,
