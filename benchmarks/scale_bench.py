@@ -99,7 +99,7 @@ def paired_row_blocks(patches, rays_per_patch: int, seed: int, passes: int, bloc
     block, on one tracer (see the module doc). Returns totals over all blocks and passes."""
     n, r = patches.n_patches, int(rays_per_patch)
     tracer = RayTracer(patches.vertices_m, patches.triangles)
-    make_rays = hemisphere_ray_maker(patches, r, seed)
+    make_rays, _ = hemisphere_ray_maker(patches, r, seed)
     tracer.intersect_serial(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))  # commit the BVH
     cuts = np.linspace(0, n, blocks + 1).astype(int)
     sub = max(1, RAW_SUB_RAYS // r)

@@ -25,7 +25,7 @@ from .errors import ResourceLimitError
 from .kernels import add_entries_to_rows, count_hits_block, hemisphere_rays, sum_hits_block
 from .patches import PatchSet
 from .rays import RayTracer, ray_offset_m
-from .sampling import Frames, ShiftedSobol, triangle_points
+from .sampling import Frames, ShiftedSobol, coherent_order, triangle_points
 
 # Dunavant's degree-2 rule: barycentric points and weights (Dunavant 1985, IJNME 21).
 TRI_RULE_2 = (
@@ -205,6 +205,7 @@ def count_hits(
     weights: np.ndarray | None = None,
     first: int = 0,
     merge_via: bool = False,
+    order: np.ndarray | None = None,
 ) -> Hits:
     """Trace ``rays`` rays from each of the emitters ``first .. first + n_emitters - 1``
     and count what they hit (row r of the result is emitter ``first + r``).
@@ -227,7 +228,14 @@ def count_hits(
     ``weights`` : (rays,) float, the weight of each ray of an emitter (the hemicube's delta
     form factors); fractions, escape and back-face fractions are then sums of weights, and
     a ray that crosses glazing carries its weight times τ. Default: every ray 1 / rays.
+
+    ``order`` : (rays,) int, a permutation: ``make_rays`` returns each emitter's rays in
+    this order (slot j holds its ray ``order[j]``, see ``hemisphere_ray_maker``). Hits are
+    counted, and rays followed through glazing, in the rays' own order, so the result is
+    bit for bit what the rays traced in their own order give (not with ``weights``).
     """
+    if order is not None and weights is not None:
+        raise ValueError("count_hits: a ray order with per-ray weights is not supported")
     n = patches.n_patches
     chunk = chunk or max(1, (1 << 16) // rays)
     if through is None:
@@ -255,7 +263,9 @@ def count_hits(
         d = np.ascontiguousarray(d, dtype=np.float32)
         tri = tracer.intersect_serial(o, d)
         if weights is None:
-            per_row, cols, fractions, misses, backs = count_hits_block(tri, d, front_normal, side, k, rays, n)
+            per_row, cols, fractions, misses, backs = count_hits_block(
+                tri, d, front_normal, side, k, rays, n, order
+            )
             escape[a:b] = misses / rays
             back[a:b] = backs / rays
         else:
@@ -266,6 +276,8 @@ def count_hits(
         if crossings:
             cross = np.flatnonzero(tri >= 0)
             cross = cross[crossable[tri[cross]]]
+            if order is not None and len(cross):  # followed in the rays' own order
+                cross = cross[np.argsort(cross - cross % rays + order[cross % rays], kind="stable")]
             if len(cross):
                 w0 = None if weights is None else weights[cross % rays]
                 c = follow_crossings(through, o[cross], d[cross], cross // rays, k, weight=w0)
@@ -385,14 +397,25 @@ def gather_row_blocks(
 
 
 def hemisphere_ray_maker(patches: PatchSet, rays_per_patch: int, seed: int):
-    """The rays of ``hemisphere_form_factors``: ``make_rays(idx (k,)) -> (origins_m (k * r,
-    3), directions (k * r, 3))``, float32, emitter-major, ``r = rays_per_patch``. Stratified
-    points on each patch and cosine-weighted directions from one scrambled Sobol' set with
-    the patch's own seeded shift, origins offset along the normal (``ray_offset_m``); the
-    same rays for a patch whatever else is asked for (benchmarks trace them raw with it)."""
+    """The rays of ``hemisphere_form_factors``: ``(make_rays, order)``.
+
+    ``make_rays(idx (k,)) -> (origins_m (k * r, 3), directions (k * r, 3))``, float32,
+    emitter-major, ``r = rays_per_patch``: stratified points on each patch and
+    cosine-weighted directions from one scrambled Sobol' set with the patch's own seeded
+    shift, origins offset along the normal (``ray_offset_m``); the same rays for a patch
+    whatever else is asked for (benchmarks trace them raw with it).
+
+    ``order`` (r,): within each patch the rays come in a coherent order, slot j holding
+    the patch's ray ``order[j]`` (Sobol' point ``order[j]``): the points sorted once along
+    a Hilbert curve over their direction coordinates (``coherent_order``), so consecutive
+    rays leave in nearly the same direction (the per-patch shift moves them together, mod
+    1). ``count_hits(order=order)`` counts them in their own order.
+    """
     n = patches.n_patches
     r = int(rays_per_patch)
     samples = ShiftedSobol(r, 5, n, seed, stream=1)
+    order = coherent_order(samples.base[3], samples.base[4])
+    base = np.ascontiguousarray(samples.base[:, order])
     offset = np.float32(ray_offset_m(patches.diagonal_m))
     frames = Frames(patches.normal)
     sampler = PatchSampler(patches)
@@ -402,20 +425,20 @@ def hemisphere_ray_maker(patches: PatchSet, rays_per_patch: int, seed: int):
         origins = np.empty((len(idx) * r, 3), dtype=np.float32)
         dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
         hemisphere_rays(
-            idx, samples.base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
+            idx, base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
             frames.t1, frames.t2, frames.normal, offset, origins, dirs,
         )  # fmt: skip
         other = np.flatnonzero(~quad[idx])
         if len(other):  # patches that are not parallelograms: pick a triangle, then a point
             sub = idx[other]
-            u = samples.dims(sub, (0, 1, 2, 3, 4))
+            u = [x[:, order] for x in samples.dims(sub, (0, 1, 2, 3, 4))]
             pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
             rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
             origins[rows] = pts.reshape(-1, 3)
             dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
         return origins, dirs
 
-    return make_rays
+    return make_rays, order
 
 
 def hemisphere_form_factors(
@@ -439,10 +462,10 @@ def hemisphere_form_factors(
     n = patches.n_patches
     r = int(rays_per_patch)
     first, stop = row_range(rows, n)
-    make_rays = hemisphere_ray_maker(patches, r, seed)
+    make_rays, order = hemisphere_ray_maker(patches, r, seed)
     hits = count_hits(
         patches, tracer, stop - first, r, make_rays, progress=progress, stage="form factors",
-        through=through, first=first, merge_via=True,
+        through=through, first=first, merge_via=True, order=order,
     )  # fmt: skip
     return FormFactors(hits.total, hits.escape, hits.back, (stop - first) * r, "hemisphere", hits.transmitted)
 

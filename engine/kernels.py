@@ -70,12 +70,15 @@ def hemisphere_rays(idx, base, shift, origin, edge_u, edge_v, t1, t2, normal, of
 
 
 @njit(nogil=True, cache=True)
-def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
+def count_hits_block(tri, dirs, front_normal, side, k, rays, n, order=None):
     """Classify and count one chunk of first hits, as a block of CSR rows.
 
     tri : (k * rays,) hit triangle, -1 for a miss; dirs : (k * rays, 3) ray directions
     front_normal : (t, 3) float32; side : (t, 2) int32 patch on the front / back side of
     each triangle (-2 for the black back of a one-sided surface)
+    order : (rays,) int, optional: the rays of each row were traced in this order (slot j
+    holds the row's ray ``order[j]``); the columns then come in the order of first hit
+    over ``order[j] = 0, 1, ...``, exactly as if the rays had been traced in that order
     returns (entries per row (k,), columns (m,) int32 in order of first hit within each
     row (deterministic, not sorted), fractions count / rays (m,) float64, misses per row
     (k,), back-face hits per row (k,))
@@ -97,17 +100,18 @@ def count_hits_block(tri, dirs, front_normal, side, k, rays, n):
         misses = 0
         for j in range(rays):
             i = first + j
+            slot = j if order is None else order[j]
             t = tri[i]
             if t < 0:
                 misses += 1
-                seen[j] = -1
+                seen[slot] = -1
             else:
                 dot = (
                     dirs[i, 0] * front_normal[t, 0]
                     + dirs[i, 1] * front_normal[t, 1]
                     + dirs[i, 2] * front_normal[t, 2]
                 )
-                seen[j] = side[t, 0] if dot < 0 else side[t, 1]
+                seen[slot] = side[t, 0] if dot < 0 else side[t, 1]
         seen_here = 0
         backs = 0
         for j in range(rays):

@@ -38,6 +38,37 @@ def uniform_sphere_directions(u: np.ndarray) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=-1)
 
 
+def hilbert_index(x: np.ndarray, y: np.ndarray, bits: int) -> np.ndarray:
+    """Position (...,) int64 of integer cells (x, y) in [0, 2^bits)² along the Hilbert
+    curve of that grid, which visits neighbouring cells one after the other."""
+    x = np.asarray(x, dtype=np.int64).copy()
+    y = np.asarray(y, dtype=np.int64).copy()
+    d = np.zeros(np.broadcast(x, y).shape, dtype=np.int64)
+    s = 1 << (bits - 1)
+    while s > 0:
+        rx = (x & s) > 0
+        ry = (y & s) > 0
+        d += s * s * ((3 * rx) ^ ry)
+        # rotate the quadrant so that the sub-curve is traversed in standard orientation
+        flip = ~ry & rx
+        x = np.where(flip, s - 1 - x, x)
+        y = np.where(flip, s - 1 - y, y)
+        x, y = np.where(ry, x, y), np.where(ry, y, x)
+        s >>= 1
+    return d
+
+
+def coherent_order(u: np.ndarray, v: np.ndarray, bits: int = 4) -> np.ndarray:
+    """A permutation (n,) of the points (u, v) in [0, 1)² along a Hilbert curve over a
+    2^bits × 2^bits grid (ties keep their order): consecutive points are close. For ray
+    directions drawn from (u, v), consecutive rays go the same way and meet the same
+    nodes of the tracer's tree while they are in cache."""
+    g = 1 << bits
+    cx = np.minimum((np.asarray(u) * g).astype(np.int64), g - 1)
+    cy = np.minimum((np.asarray(v) * g).astype(np.int64), g - 1)
+    return np.argsort(hilbert_index(cx, cy, bits), kind="stable")
+
+
 class ShiftedSobol:
     """One scrambled Sobol' point set of ``n`` points in ``dim`` dimensions, with a seeded
     Cranley–Patterson shift per emitter; dimensions are served one at a time, contiguous.
