@@ -34,6 +34,7 @@ import os
 import pstats
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -94,35 +95,73 @@ def open_plan_floor(patch_size_m: float) -> dict:
     return doc
 
 
+def rss_mib() -> float:
+    """This process's resident set now [MiB] (Linux /proc/self/statm)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / MIB
+
+
+def peak_during(fn, every_s: float = 0.005) -> tuple[float, object]:
+    """(highest resident set while ``fn()`` ran [MiB], its result), sampled by a thread."""
+    peak, done = [rss_mib()], threading.Event()
+
+    def sample() -> None:
+        while not done.wait(every_s):
+            peak[0] = max(peak[0], rss_mib())
+
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
+    try:
+        out = fn()
+    finally:
+        done.set()
+        watcher.join()
+    return max(peak[0], rss_mib()), out
+
+
 def paired_row_blocks(patches, rays_per_patch: int, seed: int, passes: int, blocks: int = ROW_BLOCKS) -> dict:
     """The form-factor stage and raw Embree on the same rays, alternating row block by row
-    block, on one tracer (see the module doc). Returns totals over all blocks and passes."""
+    block, on one tracer (see the module doc). Raw traces each sub-block twice: in the
+    stage's (coherent) order and in the rays' own Sobol' order, as a caller that knew
+    nothing of the order would; the ratio is against the faster. Returns totals over all
+    blocks and passes, and the stage's highest resident set above its start per ray."""
     n, r = patches.n_patches, int(rays_per_patch)
     tracer = RayTracer(patches.vertices_m, patches.triangles)
-    make_rays, _ = hemisphere_ray_maker(patches, r, seed)
+    make_rays, order = hemisphere_ray_maker(patches, r, seed)
+    back = np.argsort(order)
     tracer.intersect_serial(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))  # commit the BVH
     cuts = np.linspace(0, n, blocks + 1).astype(int)
     sub = max(1, RAW_SUB_RAYS // r)
-    tot = {"raw_s": 0.0, "raw_cpu_s": 0.0, "ff_s": 0.0, "ff_cpu_s": 0.0, "rays": 0}
-    nnz = 0
+    tot = {"raw_s": 0.0, "raw_cpu_s": 0.0, "raw_sobol_s": 0.0, "ff_s": 0.0, "ff_cpu_s": 0.0, "rays": 0}
+    nnz, ff_bytes_per_ray = 0, 0.0
+
+    def trace(o: np.ndarray, d: np.ndarray) -> tuple[float, float]:
+        def chunk(x: int, y: int) -> None:
+            tracer.intersect_serial(o[x:y], d[x:y])
+
+        wall, cpu, _ = timed(lambda: tracer.map_chunks(chunk, len(o), CHUNK_RAYS))
+        return wall, cpu
 
     def raw(a: int, b: int) -> None:
         for s0 in range(a, b, sub):
-            o, d = make_rays(np.arange(s0, min(s0 + sub, b)))
-
-            def chunk(x: int, y: int, o=o, d=d) -> None:
-                tracer.intersect_serial(o[x:y], d[x:y])
-
-            wall, cpu, _ = timed(lambda o=o, chunk=chunk: tracer.map_chunks(chunk, len(o), CHUNK_RAYS))
+            k = min(s0 + sub, b) - s0
+            o, d = make_rays(np.arange(s0, s0 + k))
+            wall, cpu = trace(o, d)
             tot["raw_s"] += wall
             tot["raw_cpu_s"] += cpu
+            o, d = (x.reshape(k, r, 3)[:, back].reshape(-1, 3) for x in (o, d))  # Sobol' order
+            tot["raw_sobol_s"] += trace(o, d)[0]
 
     def stage(a: int, b: int) -> None:
-        nonlocal nnz
-        wall, cpu, ff = timed(lambda: hemisphere_form_factors(patches, tracer, r, seed, rows=slice(a, b)))
+        nonlocal nnz, ff_bytes_per_ray
+        start = rss_mib()
+        peak, (wall, cpu, ff) = peak_during(
+            lambda: timed(lambda: hemisphere_form_factors(patches, tracer, r, seed, rows=slice(a, b)))
+        )
         tot["ff_s"] += wall
         tot["ff_cpu_s"] += cpu
         nnz += ff.matrix.nnz
+        ff_bytes_per_ray = max(ff_bytes_per_ray, (peak - start) * MIB / ((b - a) * r))
 
     for p in range(passes):
         for k in range(blocks):
@@ -130,15 +169,19 @@ def paired_row_blocks(patches, rays_per_patch: int, seed: int, passes: int, bloc
             for step in (raw, stage) if (p * blocks + k) % 2 == 0 else (stage, raw):
                 step(a, b)
             tot["rays"] += (b - a) * r
-    raw_rate, ff_rate = tot["rays"] / tot["raw_s"], tot["rays"] / tot["ff_s"]
+    raw_rate = tot["rays"] / min(tot["raw_s"], tot["raw_sobol_s"])
+    ff_rate = tot["rays"] / tot["ff_s"]
     return {
         **tot,
         "raw_rays_per_s": raw_rate,
+        "raw_coherent_rays_per_s": tot["rays"] / tot["raw_s"],
+        "raw_sobol_rays_per_s": tot["rays"] / tot["raw_sobol_s"],
         "ff_rays_per_s": ff_rate,
         "ratio": ff_rate / raw_rate,
         "cpu_ratio": tot["raw_cpu_s"] / tot["ff_cpu_s"],
         "raw_cores_busy": tot["raw_cpu_s"] / tot["raw_s"],
         "ff_cores_busy": tot["ff_cpu_s"] / tot["ff_s"],
+        "ff_bytes_per_ray": ff_bytes_per_ray,
         "passes": passes,
         "blocks": blocks,
         "ff_nnz": nnz // passes,
@@ -202,9 +245,11 @@ def tables(results: list[dict]) -> list[str]:
     head += [
         "ff rays/s",
         "paired ff rays/s",
-        "raw rays/s",
+        "raw coherent",
+        "raw Sobol'",
         "ratio",
         "CPU ratio",
+        "ff B/ray",
         "iters",
         "peak RSS [MiB]",
         "B/(patch·ray)",
@@ -223,9 +268,11 @@ def tables(results: list[dict]) -> list[str]:
                 f"{m['end_to_end']:.2f}",
                 f"{r['form_factor_rays'] / m['form_factors'] / 1e6:.2f}M",
                 f"{p['ff_rays_per_s'] / 1e6:.2f}M",
-                f"{p['raw_rays_per_s'] / 1e6:.2f}M",
+                f"{p['raw_coherent_rays_per_s'] / 1e6:.2f}M",
+                f"{p['raw_sobol_rays_per_s'] / 1e6:.2f}M",
                 f"{p['ratio']:.2f}",
                 f"{p['cpu_ratio']:.2f}",
+                f"{p['ff_bytes_per_ray']:.1f}",
                 str(r["iterations"]),
                 f"{r['peak_rss_mib']:.0f}",
                 f"{delta / r['form_factor_rays']:.1f}",
@@ -290,8 +337,10 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "Stage times: medians over 'runs' simulate() calls (timings_s of the result document). Paired: "
         f"{ROW_BLOCKS} row blocks, each traced raw (the stage's own rays, same order) and by the stage, "
-        "alternating, on one tracer; ratio = stage rays/s ÷ raw rays/s over all of them; CPU ratio = raw CPU-s "
-        "÷ stage CPU-s for the same rays (load-independent). "
+        "alternating, on one tracer; raw rays/s with the rays in the stage's coherent order and in their "
+        "Sobol' order; ratio = stage rays/s ÷ the faster raw rays/s over all of them; CPU ratio = raw "
+        "(coherent) CPU-s ÷ stage CPU-s for the same rays (load-independent); ff B/ray = the stage's highest "
+        "resident set above its start ÷ its rays (largest row block; the matrix is ≤ 12 B per ray). "
         "B/(patch·ray) = (peak − RSS after scene validation) ÷ form-factor rays.",
         *tables(results),
     ]

@@ -201,3 +201,27 @@ def test_fresh_array_is_writable_memory_that_declines_huge_pages():
                 assert " nh" in flags  # MADV_NOHUGEPAGE: no compaction on first touch
                 return
     pytest.fail("the array's mapping is not in /proc/self/smaps")
+
+
+def test_stage_transients_are_bounded_by_the_chunks_in_flight():
+    # the stage holds the matrix (12 B per entry, at most one entry per ray) plus the
+    # chunks in flight (2 × threads, each CHUNK_RAYS rays: origins and directions 24 B,
+    # hit triangles and Embree's distances 8 B per ray), whatever the number of patches;
+    # numpy's allocations are traced (the matrix itself sits on fresh_array's mappings)
+    import tracemalloc
+
+    from engine.rays import CHUNK_RAYS
+
+    patches, _ = _patches(box_surfaces(6.0, 8.0, 3.0), 0.2)
+    tracer = RayTracer(patches.vertices_m, patches.triangles, threads=2)
+    r = 1024
+    assert patches.n_patches * r * 24 > 8 * (2 * tracer.threads + 2) * CHUNK_RAYS * 32  # all rays would not fit
+    hemisphere_form_factors(patches, tracer, r, 1, rows=slice(0, 8))  # kernels and BVH ready
+    tracemalloc.start()
+    try:
+        ff = hemisphere_form_factors(patches, tracer, r, 1)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert ff.matrix.nnz > patches.n_patches * 100
+    assert peak < (2 * tracer.threads + 2) * CHUNK_RAYS * 32 + patches.n_patches * 64
