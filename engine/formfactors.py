@@ -325,10 +325,10 @@ def fresh_array(count: int, dtype) -> np.ndarray:
 
     numpy advises huge pages for every allocation of 4 MiB or more; where the kernel then
     compacts memory on the first touch of each 2 MiB page (``defrag = madvise``, the common
-    default), writing a fresh 300 MiB array cost 3.3 s of CPU on the shared 2-core machine
-    against 0.14 s on 4 KiB pages (``benchmarks/results/scale_bench.md``). The CSR arrays
-    of the form factors are written once, in order, so huge pages buy them nothing.
-    Untouched pages take no memory, as with ``np.empty``.
+    default), writing the matrix became the stage's largest cost after tracing (see
+    ``benchmarks/scale_bench.py --profile``). The CSR arrays of the form factors are
+    written once, in order, so huge pages buy them nothing. Untouched pages take no
+    memory, as with ``np.empty``.
     """
     dtype = np.dtype(dtype)
     nbytes = max(int(count), 1) * dtype.itemsize
