@@ -14,6 +14,7 @@ Two methods, selectable in settings:
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ from .errors import ResourceLimitError
 from .kernels import add_entries_to_rows, count_hits_block, hemisphere_rays, sum_hits_block
 from .patches import PatchSet
 from .rays import RayTracer, ray_offset_m
-from .sampling import Frames, ShiftedSobol, triangle_points
+from .sampling import Frames, ShiftedSobol, coherent_order, triangle_points
 
 # Dunavant's degree-2 rule: barycentric points and weights (Dunavant 1985, IJNME 21).
 TRI_RULE_2 = (
@@ -204,6 +205,7 @@ def count_hits(
     weights: np.ndarray | None = None,
     first: int = 0,
     merge_via: bool = False,
+    order: np.ndarray | None = None,
 ) -> Hits:
     """Trace ``rays`` rays from each of the emitters ``first .. first + n_emitters - 1``
     and count what they hit (row r of the result is emitter ``first + r``).
@@ -226,7 +228,14 @@ def count_hits(
     ``weights`` : (rays,) float, the weight of each ray of an emitter (the hemicube's delta
     form factors); fractions, escape and back-face fractions are then sums of weights, and
     a ray that crosses glazing carries its weight times τ. Default: every ray 1 / rays.
+
+    ``order`` : (rays,) int, a permutation: ``make_rays`` returns each emitter's rays in
+    this order (slot j holds its ray ``order[j]``, see ``hemisphere_ray_maker``). Hits are
+    counted, and rays followed through glazing, in the rays' own order, so the result is
+    bit for bit what the rays traced in their own order give (not with ``weights``).
     """
+    if order is not None and weights is not None:
+        raise ValueError("count_hits: a ray order with per-ray weights is not supported")
     n = patches.n_patches
     chunk = chunk or max(1, (1 << 16) // rays)
     if through is None:
@@ -243,6 +252,7 @@ def count_hits(
         front_normal = np.ascontiguousarray(through.tri_normal, dtype=np.float32)
         side = np.ascontiguousarray(through.tri_side, dtype=np.int32)
         crossable = through.crossable
+    crossings = through is not None and bool(crossable.any())  # else every ray stops at its hit
     escape = np.zeros(n_emitters)
     back = np.zeros(n_emitters)
     done = [0]
@@ -253,7 +263,9 @@ def count_hits(
         d = np.ascontiguousarray(d, dtype=np.float32)
         tri = tracer.intersect_serial(o, d)
         if weights is None:
-            per_row, cols, fractions, misses, backs = count_hits_block(tri, d, front_normal, side, k, rays, n)
+            per_row, cols, fractions, misses, backs = count_hits_block(
+                tri, d, front_normal, side, k, rays, n, order
+            )
             escape[a:b] = misses / rays
             back[a:b] = backs / rays
         else:
@@ -261,9 +273,11 @@ def count_hits(
                 tri, d, front_normal, side, k, weights, n
             )
         extra = None
-        if through is not None:
+        if crossings:
             cross = np.flatnonzero(tri >= 0)
             cross = cross[crossable[tri[cross]]]
+            if order is not None and len(cross):  # followed in the rays' own order
+                cross = cross[np.argsort(cross - cross % rays + order[cross % rays], kind="stable")]
             if len(cross):
                 w0 = None if weights is None else weights[cross % rays]
                 c = follow_crossings(through, o[cross], d[cross], cross // rays, k, weight=w0)
@@ -305,24 +319,47 @@ def count_hits(
     return Hits(m, None if merge_via else triples(0), triples(1), escape, back)
 
 
+def fresh_array(count: int, dtype) -> np.ndarray:
+    """An uninitialised (count,) array on fresh anonymous memory with transparent huge
+    pages declined (``madvise(MADV_NOHUGEPAGE)``), where the platform has them.
+
+    numpy advises huge pages for every allocation of 4 MiB or more; where the kernel then
+    compacts memory on the first touch of each 2 MiB page (``defrag = madvise``, the common
+    default), writing the matrix became the stage's largest cost after tracing (see
+    ``benchmarks/scale_bench.py --profile``). The CSR arrays of the form factors are
+    written once, in order, so huge pages buy them nothing. Untouched pages take no
+    memory, as with ``np.empty``.
+    """
+    dtype = np.dtype(dtype)
+    nbytes = max(int(count), 1) * dtype.itemsize
+    flags = getattr(mmap, "MAP_PRIVATE", None), getattr(mmap, "MAP_ANONYMOUS", None)
+    if None in flags:  # pragma: no cover - not POSIX
+        return np.empty(count, dtype=dtype)
+    buf = mmap.mmap(-1, nbytes, flags=flags[0] | flags[1])
+    if hasattr(mmap, "MADV_NOHUGEPAGE"):
+        buf.madvise(mmap.MADV_NOHUGEPAGE)
+    return np.frombuffer(buf, dtype=dtype, count=count)
+
+
 class _Entries:
     """A growing pair of CSR arrays (int32 columns, float64 values) on a buffer reserved at
     an upper bound: untouched pages of a fresh allocation take no memory, so only the
-    entries written are resident; it grows by copying if the bound was too low."""
+    entries written are resident; it grows by copying if the bound was too low. The
+    buffers are ``fresh_array``s (no huge-page compaction on first touch)."""
 
     def __init__(self, capacity: int, index_type):
-        self.indices = np.empty(max(capacity, 1), dtype=index_type)
-        self.data = np.empty(max(capacity, 1), dtype=np.float64)
+        self.indices = fresh_array(max(capacity, 1), index_type)
+        self.data = fresh_array(max(capacity, 1), np.float64)
         self.size = 0
 
     def extend(self, cols: np.ndarray, values: np.ndarray) -> None:
         end = self.size + len(cols)
         if end > len(self.data):  # past the bound: grow (rare; only hits beyond panes)
             cap = max(end, 2 * len(self.data))
-            self.indices = np.concatenate(
-                [self.indices[: self.size], np.empty(cap - self.size, self.indices.dtype)]
-            )
-            self.data = np.concatenate([self.data[: self.size], np.empty(cap - self.size)])
+            indices, data = fresh_array(cap, self.indices.dtype), fresh_array(cap, np.float64)
+            indices[: self.size] = self.indices[: self.size]
+            data[: self.size] = self.data[: self.size]
+            self.indices, self.data = indices, data
         self.indices[self.size : end] = cols
         self.data[self.size : end] = values
         self.size = end
@@ -359,6 +396,51 @@ def gather_row_blocks(
     return sp.csr_matrix((entries.data[:nnz], entries.indices[:nnz], ptr), shape=(n_rows, n))
 
 
+def hemisphere_ray_maker(patches: PatchSet, rays_per_patch: int, seed: int):
+    """The rays of ``hemisphere_form_factors``: ``(make_rays, order)``.
+
+    ``make_rays(idx (k,)) -> (origins_m (k * r, 3), directions (k * r, 3))``, float32,
+    emitter-major, ``r = rays_per_patch``: stratified points on each patch and
+    cosine-weighted directions from one scrambled Sobol' set with the patch's own seeded
+    shift, origins offset along the normal (``ray_offset_m``); the same rays for a patch
+    whatever else is asked for (benchmarks trace them raw with it).
+
+    ``order`` (r,): within each patch the rays come in a coherent order, slot j holding
+    the patch's ray ``order[j]`` (Sobol' point ``order[j]``): the points sorted once along
+    a Hilbert curve over their direction coordinates (``coherent_order``), so consecutive
+    rays leave in nearly the same direction (the per-patch shift moves them together, mod
+    1). ``count_hits(order=order)`` counts them in their own order.
+    """
+    n = patches.n_patches
+    r = int(rays_per_patch)
+    samples = ShiftedSobol(r, 5, n, seed, stream=1)
+    order = coherent_order(samples.base[3], samples.base[4])
+    base = np.ascontiguousarray(samples.base[:, order])
+    offset = np.float32(ray_offset_m(patches.diagonal_m))
+    frames = Frames(patches.normal)
+    sampler = PatchSampler(patches)
+    quad = sampler.quad
+
+    def make_rays(idx):
+        origins = np.empty((len(idx) * r, 3), dtype=np.float32)
+        dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
+        hemisphere_rays(
+            idx, base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
+            frames.t1, frames.t2, frames.normal, offset, origins, dirs,
+        )  # fmt: skip
+        other = np.flatnonzero(~quad[idx])
+        if len(other):  # patches that are not parallelograms: pick a triangle, then a point
+            sub = idx[other]
+            u = [x[:, order] for x in samples.dims(sub, (0, 1, 2, 3, 4))]
+            pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
+            rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
+            origins[rows] = pts.reshape(-1, 3)
+            dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
+        return origins, dirs
+
+    return make_rays, order
+
+
 def hemisphere_form_factors(
     patches: PatchSet,
     tracer: RayTracer,
@@ -380,33 +462,10 @@ def hemisphere_form_factors(
     n = patches.n_patches
     r = int(rays_per_patch)
     first, stop = row_range(rows, n)
-    samples = ShiftedSobol(r, 5, n, seed, stream=1)
-    offset = np.float32(ray_offset_m(patches.diagonal_m))
-    frames = Frames(patches.normal)
-    sampler = PatchSampler(patches)
-
-    quad = sampler.quad
-
-    def make_rays(idx):
-        origins = np.empty((len(idx) * r, 3), dtype=np.float32)
-        dirs = np.empty((len(idx) * r, 3), dtype=np.float32)
-        hemisphere_rays(
-            idx, samples.base, samples.shift, sampler.origin, sampler.edge_u, sampler.edge_v,
-            frames.t1, frames.t2, frames.normal, offset, origins, dirs,
-        )  # fmt: skip
-        other = np.flatnonzero(~quad[idx])
-        if len(other):  # patches that are not parallelograms: pick a triangle, then a point
-            sub = idx[other]
-            u = samples.dims(sub, (0, 1, 2, 3, 4))
-            pts = sampler.points(sub, u[0], u[1], u[2]) + offset * frames.normal[sub, None, :]
-            rows = (other[:, None] * r + np.arange(r)[None, :]).ravel()
-            origins[rows] = pts.reshape(-1, 3)
-            dirs[rows] = frames.cosine_directions(sub, u[3], u[4]).reshape(-1, 3)
-        return origins, dirs
-
+    make_rays, order = hemisphere_ray_maker(patches, r, seed)
     hits = count_hits(
         patches, tracer, stop - first, r, make_rays, progress=progress, stage="form factors",
-        through=through, first=first, merge_via=True,
+        through=through, first=first, merge_via=True, order=order,
     )  # fmt: skip
     return FormFactors(hits.total, hits.escape, hits.back, (stop - first) * r, "hemisphere", hits.transmitted)
 
