@@ -215,7 +215,9 @@ def test_stage_transients_are_bounded_by_the_chunks_in_flight():
     patches, _ = _patches(box_surfaces(6.0, 8.0, 3.0), 0.2)
     tracer = RayTracer(patches.vertices_m, patches.triangles, threads=2)
     r = 1024
-    assert patches.n_patches * r * 24 > 8 * (2 * tracer.threads + 2) * CHUNK_RAYS * 32  # all rays would not fit
+    assert (
+        patches.n_patches * r * 24 > 8 * (2 * tracer.threads + 2) * CHUNK_RAYS * 32
+    )  # all rays would not fit
     hemisphere_form_factors(patches, tracer, r, 1, rows=slice(0, 8))  # kernels and BVH ready
     tracemalloc.start()
     try:
