@@ -7,3 +7,7 @@ Pure computation, no HTTP. The dataflow, one step per module::
 """
 
 __version__ = "0.1.0"
+
+from .memory import decline_numpy_huge_pages as _decline_numpy_huge_pages
+
+_decline_numpy_huge_pages()  # see engine/memory.py: numbers unchanged, no compaction stalls
