@@ -144,6 +144,14 @@ def machine_info() -> dict:
     }
 
 
+def load_line(before: tuple, after: tuple) -> str:
+    """The results files' load-average line: before and after (1, 5, 15 min), with a
+    warning when the machine was not idle at the start (1-minute load above 0.5)."""
+    b, a = (", ".join(f"{x:.2f}" for x in xs) for xs in (before, after))
+    busy = "  — WARNING: the machine was busy; times are pessimistic, re-run on an idle machine"
+    return f"load average (1, 5, 15 min) before: {b}; after: {a}" + (busy if before[0] > 0.5 else "")
+
+
 def peak_rss_mib() -> float:
     """This process's resident-set high-water mark [MiB] (Linux reports ru_maxrss in KiB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

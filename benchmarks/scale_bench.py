@@ -50,6 +50,7 @@ from benchmarks.engine_bench import (  # noqa: E402
     bvh_build_s,
     format_table,
     in_child,
+    load_line,
     machine_info,
     peak_rss_mib,
     timed,
@@ -324,15 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"… {n} patches (patch_size_m = {SIZES[n]}, {runs} run(s))", file=sys.stderr, flush=True)
         results.append(in_child(size_case, SIZES[n], runs, 1 if args.quick or n >= 100000 else 2))
     after = os.getloadavg()
-    lines.append(
-        f"load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in before)}; "
-        f"after: {', '.join(f'{x:.2f}' for x in after)}"
-        + (
-            "  — WARNING: the machine was busy; times are pessimistic, re-run on an idle machine"
-            if before[0] > 0.5
-            else ""
-        )
-    )
+    lines.append(load_line(before, after))
     lines += [
         "",
         "Stage times: medians over 'runs' simulate() calls (timings_s of the result document). Paired: "

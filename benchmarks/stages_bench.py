@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np
 
     sys.path.insert(0, str(ROOT))
-    from benchmarks.engine_bench import format_table, machine_info
+    from benchmarks.engine_bench import format_table, load_line, machine_info
 
     info = machine_info()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True)
@@ -222,13 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         f"numpy {info['numpy']}, scipy {info['scipy']}, embreex {info['embreex']}",
         f"new: {commit.stdout.strip()} (this checkout); old: {args.baseline} ({base_commit.stdout.strip()})",
         "scene: benchmarks/scale_bench.py's open-plan floor (24 panels in 4 groups, 24 desks), 'standard' rays",
-        f"load average (1, 5, 15 min) before: {', '.join(f'{x:.2f}' for x in before)}; "
-        f"after: {', '.join(f'{x:.2f}' for x in after)}"
-        + (
-            "  — WARNING: the machine was busy; times are pessimistic, re-run on an idle machine"
-            if before[0] > 0.5
-            else ""
-        ),
+        load_line(before, after),
         "",
         "Medians over 'runs'. Solve: the four groups' block on one operator, to relative residual 1e-6; "
         "Jacobi's products include its final residual product, GMRES needs none (K B kept).",
