@@ -328,7 +328,9 @@ def fresh_array(count: int, dtype) -> np.ndarray:
     default), writing the matrix became the stage's largest cost after tracing (see
     ``benchmarks/scale_bench.py --profile``). The CSR arrays of the form factors are
     written once, in order, so huge pages buy them nothing. Untouched pages take no
-    memory, as with ``np.empty``.
+    memory, as with ``np.empty``. ``import engine`` declines numpy's advice for the whole
+    process (engine/memory.py) unless the user set ``NUMPY_MADVISE_HUGEPAGE``; these
+    buffers, the largest the engine writes, decline it even then.
     """
     dtype = np.dtype(dtype)
     nbytes = max(int(count), 1) * dtype.itemsize

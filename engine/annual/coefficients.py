@@ -43,7 +43,7 @@ import scipy.sparse as sp
 
 from ..cache import GeometryCache, geometry_key
 from ..errors import SceneError
-from ..formfactors import fresh_array, patch_quadrature
+from ..formfactors import patch_quadrature
 from ..pipeline import cached_geometry, glazing_tracer, material_arrays, progress_reporter
 from ..scene import ResolvedSettings, Scene
 from ..sensors import stacked_sensors
@@ -279,11 +279,10 @@ def dense_factorisation(
         arrival.sum_duplicates()
     n = arrival.shape[0]
     rows = np.repeat(np.arange(n), np.diff(arrival.indptr))
-    # A = I − diag(ρ) K from K's entries, in Fortran order on fresh zeroed memory without
-    # huge pages (``fresh_array``): LAPACK factorises it in place (no copy), and no first
-    # touch of its pages waits for the kernel to compact memory (that wait was 0.6–1.1 s of
-    # a 3,100-patch run's 38 MB matrix, against 0.03 s now; the same LU bit for bit)
-    dense = fresh_array(n * n, DENSE_LU_DTYPE).reshape((n, n), order="F")
+    # A = I − diag(ρ) K from K's entries, in Fortran order: LAPACK factorises it in place
+    # (no copy; the same LU bit for bit). Its first touch no longer waits for huge-page
+    # compaction: ``import engine`` declines numpy's advice (engine/memory.py).
+    dense = np.zeros((n, n), dtype=DENSE_LU_DTYPE, order="F")
     dense[rows, arrival.indices] = -rho[rows] * arrival.data
     dense[np.diag_indices(n)] += 1.0
     lu = scipy.linalg.lu_factor(dense, overwrite_a=True, check_finite=False)

@@ -33,6 +33,7 @@ are not multiplied out.
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -331,8 +332,6 @@ def simulate_annual(
     sensor_chunk: sensors per chunk of steps 3 and 4 (engine.annual.split).
     """
     if cache_dir is None and cache is None:  # the steps share the geometry through a folder
-        import tempfile
-
         with tempfile.TemporaryDirectory(prefix="heliodon-annual-") as tmp:
             return simulate_annual(
                 scene, weather, progress=progress, cancel=cancel, cache_dir=tmp, sensor_chunk=sensor_chunk
