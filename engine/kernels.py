@@ -251,3 +251,296 @@ def add_entries_to_rows(per_row, cols, values, row, col, weight, n):
             slot[out_cols[e]] = -1
         out_per_row[r] = pos - start
     return out_per_row, out_cols[:pos].copy(), out_values[:pos].copy()
+
+
+# ------------------------------------------------------------------ hierarchical radiosity
+# The links of ``engine.hierarchical``: per candidate pair a few hundred flops (corners,
+# plane tests, a contour integral from four points, a point-to-point kernel, a shaft
+# test) that numpy spreads over a dozen passes of (k, 4, 4) temporaries. These kernels do
+# each pair in one pass with the same expressions (tests/engine/hierarchical/
+# test_link_kernels.py checks them against the numpy functions they replace).
+
+MIDPOINT_ST = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]])
+"""engine.hierarchical.elements.MIDPOINTS, repeated here so the kernels see a constant."""
+CORNER_ST = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+"""The corners a, a+u, a+u+v, a+v of an element (``Forest.polygons_m``)."""
+
+
+@njit(nogil=True, cache=True)
+def _lambert_sum(px, py, pz, nx, ny, nz, v, m):
+    """Lambert's contour sum (``engine.contour._lambert``) for the first m vertices of
+    v (≥ m, 3), a polygon wholly in front of the receiver at p with normal n [-]."""
+    tot = 0.0
+    for e in range(m):
+        f = e + 1 if e + 1 < m else 0
+        rx, ry, rz = v[e, 0] - px, v[e, 1] - py, v[e, 2] - pz
+        bx, by, bz = v[f, 0] - px, v[f, 1] - py, v[f, 2] - pz
+        cx = ry * bz - rz * by
+        cy = rz * bx - rx * bz
+        cz = rx * by - ry * bx
+        cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+        if cn > 1e-300:
+            gamma = np.arctan2(cn, rx * bx + ry * by + rz * bz)
+            tot += gamma * (cx * nx + cy * ny + cz * nz) / cn
+    return -tot / (2 * np.pi)
+
+
+@njit(nogil=True, cache=True)
+def point_polygon_form_factor(px, py, pz, nx, ny, nz, poly, clip):
+    """Exact unoccluded form factor [-] from a differential receiver at p (unit normal n)
+    to the convex polygon ``poly`` (k, 3) [m], front face only, clipped to the receiver's
+    tangent plane (``engine.contour.contour_form_factor`` for one pair, same formulas);
+    ``clip`` (k + 1, 3) is scratch."""
+    k = poly.shape[0]
+    e1x, e1y, e1z = poly[1, 0] - poly[0, 0], poly[1, 1] - poly[0, 1], poly[1, 2] - poly[0, 2]
+    e2x, e2y, e2z = poly[2, 0] - poly[0, 0], poly[2, 1] - poly[0, 1], poly[2, 2] - poly[0, 2]
+    pnx = e1y * e2z - e1z * e2y
+    pny = e1z * e2x - e1x * e2z
+    pnz = e1x * e2y - e1y * e2x
+    if -(pnx * (poly[0, 0] - px) + pny * (poly[0, 1] - py) + pnz * (poly[0, 2] - pz)) <= 0:
+        return 0.0
+    all_front = True
+    any_ahead = False
+    for q in range(k):
+        sd = (poly[q, 0] - px) * nx + (poly[q, 1] - py) * ny + (poly[q, 2] - pz) * nz
+        if sd < 0:
+            all_front = False
+        if sd > 0:
+            any_ahead = True
+    if all_front:
+        f = _lambert_sum(px, py, pz, nx, ny, nz, poly, k)
+    elif not any_ahead:
+        return 0.0
+    else:  # Sutherland–Hodgman against the tangent plane (contour.clip_polygons)
+        m = 0
+        for e in range(k):
+            g = e + 1 if e + 1 < k else 0
+            se = (poly[e, 0] - px) * nx + (poly[e, 1] - py) * ny + (poly[e, 2] - pz) * nz
+            sg = (poly[g, 0] - px) * nx + (poly[g, 1] - py) * ny + (poly[g, 2] - pz) * nz
+            if se >= 0 and m <= k:
+                clip[m, 0], clip[m, 1], clip[m, 2] = poly[e, 0], poly[e, 1], poly[e, 2]
+                m += 1
+            if (se >= 0) != (sg >= 0) and m <= k:
+                t = se / (se - sg)
+                for x in range(3):
+                    clip[m, x] = poly[e, x] + t * (poly[g, x] - poly[e, x])
+                m += 1
+        if m < 3:
+            return 0.0
+        f = _lambert_sum(px, py, pz, nx, ny, nz, clip, m)
+    return min(max(f, 0.0), 1.0)
+
+
+@njit(nogil=True, cache=True)
+def _element_polygon(e, origin, edge_u, edge_v, out):
+    """Fill out (4, 3) with element e's corners (``Forest.polygons_m``) [m]."""
+    for q in range(4):
+        s, t = CORNER_ST[q, 0], CORNER_ST[q, 1]
+        for x in range(3):
+            out[q, x] = origin[e, x] + s * edge_u[e, x] + t * edge_v[e, x]
+
+
+@njit(nogil=True, cache=True)
+def element_link_form_factors(r, s, origin, edge_u, edge_v, normal, offset_m, tol_m):
+    """For candidate links (r, s) (k,) between quadtree elements: whether they face each
+    other (``hierarchical.links.facing``: some corner of each more than ``tol_m`` in front
+    of the other's plane) and, where they do, F̂_rs = ¼ Σ_q F(dA_q → s) over r's four
+    midpoints lifted ``offset_m`` off it (``links.unoccluded_form_factors``), else 0.
+
+    origin, edge_u, edge_v, normal : (e, 3) float64 of the forest [m]
+    returns (facing (k,) bool, F̂ (k,) float64 [-])
+    """
+    k = r.shape[0]
+    facing = np.zeros(k, np.bool_)
+    ff = np.zeros(k)
+    pr = np.empty((4, 3))
+    ps = np.empty((4, 3))
+    clip = np.empty((5, 3))
+    for i in range(k):
+        a, b = r[i], s[i]
+        _element_polygon(a, origin, edge_u, edge_v, pr)
+        _element_polygon(b, origin, edge_u, edge_v, ps)
+        s_ahead = -np.inf
+        r_ahead = -np.inf
+        for q in range(4):
+            ds = 0.0
+            dr = 0.0
+            for x in range(3):
+                ds += (ps[q, x] - origin[a, x]) * normal[a, x]
+                dr += (pr[q, x] - origin[b, x]) * normal[b, x]
+            s_ahead = max(s_ahead, ds)
+            r_ahead = max(r_ahead, dr)
+        if not (s_ahead > tol_m and r_ahead > tol_m):
+            continue
+        facing[i] = True
+        nx, ny, nz = normal[a, 0], normal[a, 1], normal[a, 2]
+        acc = 0.0
+        for q in range(4):
+            u, v = MIDPOINT_ST[q, 0], MIDPOINT_ST[q, 1]
+            px = origin[a, 0] + u * edge_u[a, 0] + v * edge_v[a, 0] + offset_m * nx
+            py = origin[a, 1] + u * edge_u[a, 1] + v * edge_v[a, 1] + offset_m * ny
+            pz = origin[a, 2] + u * edge_u[a, 2] + v * edge_v[a, 2] + offset_m * nz
+            acc += point_polygon_form_factor(px, py, pz, nx, ny, nz, ps, clip)
+        ff[i] = acc / 4
+    return facing, ff
+
+
+@njit(nogil=True, cache=True)
+def point_element_form_factors(points, normals, s, origin, edge_u, edge_v, normal, tol_m):
+    """For sensor links from points (k, 3) [m] facing unit ``normals`` (k, 3) to elements
+    s (k,): whether they may see each other (``hierarchical.sensors._in_front``: some
+    corner of s more than ``tol_m`` in front of the point's tangent plane and the point
+    more than ``tol_m`` in front of s's plane) and, where so, the exact unoccluded
+    F̂(p → s) (``sensors._unoccluded``), else 0.
+
+    returns (facing (k,) bool, F̂ (k,) float64 [-])
+    """
+    k = s.shape[0]
+    facing = np.zeros(k, np.bool_)
+    ff = np.zeros(k)
+    ps = np.empty((4, 3))
+    clip = np.empty((5, 3))
+    for i in range(k):
+        b = s[i]
+        _element_polygon(b, origin, edge_u, edge_v, ps)
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        ahead = -np.inf
+        for q in range(4):
+            ahead = max(ahead, (ps[q, 0] - px) * nx + (ps[q, 1] - py) * ny + (ps[q, 2] - pz) * nz)
+        p_ahead = (
+            (px - origin[b, 0]) * normal[b, 0]
+            + (py - origin[b, 1]) * normal[b, 1]
+            + (pz - origin[b, 2]) * normal[b, 2]
+        )
+        if not (ahead > tol_m and p_ahead > tol_m):
+            continue
+        facing[i] = True
+        ff[i] = point_polygon_form_factor(px, py, pz, nx, ny, nz, ps, clip)
+    return facing, ff
+
+
+@njit(nogil=True, cache=True)
+def cluster_pair_terms(r, s, lo, hi, centroid, normal, radius, quad_m, quad_w, area, tol_m, separation):
+    """For candidate node pairs (r, s) (k,) of ``hierarchical.clusters``: whether they may
+    see each other and whether each lies wholly in front of the other's plane
+    (``clusters.nodes_facing``), and for pairs wholly in front and well separated
+    (|c_r − c_s| > separation × (r_r + r_s)) the kernel estimate F̂_rs
+    (``clusters.kernel_form_factors``), else 0.
+
+    lo, hi, centroid, normal : (n+c, 3) [m]; radius, area : (n+c,); quad_m (n+c, 4, 3) [m];
+    quad_w (n+c, 4) [-]
+    returns (facing (k,) bool, separated (k,) bool: wholly in front and well separated,
+    F̂ (k,) float64 [-])
+    """
+    k = r.shape[0]
+    facing = np.zeros(k, np.bool_)
+    separated = np.zeros(k, np.bool_)
+    ff = np.zeros(k)
+    for i in range(k):
+        a, b = r[i], s[i]
+        # plane_extent(b's box, a's plane) and (a's box, b's plane)
+        cb = 0.0
+        hb = 0.0
+        ca = 0.0
+        ha = 0.0
+        for x in range(3):
+            cb += (0.5 * (lo[b, x] + hi[b, x]) - centroid[a, x]) * normal[a, x]
+            hb += 0.5 * (hi[b, x] - lo[b, x]) * abs(normal[a, x])
+            ca += (0.5 * (lo[a, x] + hi[a, x]) - centroid[b, x]) * normal[b, x]
+            ha += 0.5 * (hi[a, x] - lo[a, x]) * abs(normal[b, x])
+        if not (cb + hb > tol_m and ca + ha > tol_m):
+            continue
+        facing[i] = True
+        if not (cb - hb > tol_m and ca - ha > tol_m):
+            continue
+        d2c = 0.0
+        for x in range(3):
+            d2c += (centroid[a, x] - centroid[b, x]) ** 2
+        if not (np.sqrt(d2c) > separation * (radius[a] + radius[b])):
+            continue
+        separated[i] = True
+        acc = 0.0
+        for p in range(4):
+            for q in range(4):
+                dx = quad_m[b, q, 0] - quad_m[a, p, 0]
+                dy = quad_m[b, q, 1] - quad_m[a, p, 1]
+                dz = quad_m[b, q, 2] - quad_m[a, p, 2]
+                d2 = dx * dx + dy * dy + dz * dz
+                cos_r = max(dx * normal[a, 0] + dy * normal[a, 1] + dz * normal[a, 2], 0.0)
+                cos_s = max(-(dx * normal[b, 0] + dy * normal[b, 1] + dz * normal[b, 2]), 0.0)
+                if d2 > 0:
+                    acc += (area[b] * (quad_w[a, p] * quad_w[b, q])) * (cos_r * cos_s / (np.pi * d2 * d2))
+        ff[i] = acc
+    return facing, separated, ff
+
+
+@njit(nogil=True, cache=True)
+def shaft_clear_boxes(lo_a, hi_a, lo_b, hi_b, own_a, own_b, occ_lo, occ_hi, tol_m):
+    """(k,) whether no occluder box but the pair's own two (``own_a``, ``own_b`` (k,)
+    surface indices) meets the shaft between boxes (lo_a, hi_a) and (lo_b, hi_b) (k, 3)
+    [m]: ``hierarchical.clusters.shaft_clear``'s separating-axis test (the boxes' common
+    bounding box, then the three cross axes of the centre line), pair by pair, stopping at
+    the first occluder that meets it.
+
+    occ_lo, occ_hi : (m, 3) occluder boxes [m]
+    """
+    k = lo_a.shape[0]
+    m = occ_lo.shape[0]
+    out = np.ones(k, np.bool_)
+    axes = np.empty((3, 3))
+    ca = np.empty(3)
+    ra = np.empty(3)
+    cb = np.empty(3)
+    rb = np.empty(3)
+    for i in range(k):
+        have_axes = False
+        for j in range(m):
+            if j == own_a[i] or j == own_b[i]:
+                continue
+            meets = True
+            for x in range(3):
+                lo = min(lo_a[i, x], lo_b[i, x])
+                hi = max(hi_a[i, x], hi_b[i, x])
+                if not (occ_lo[j, x] < hi - tol_m and occ_hi[j, x] > lo + tol_m):
+                    meets = False
+                    break
+            if not meets:
+                continue
+            if not have_axes:  # cross products of the centre line with the coordinate axes
+                d0 = 0.5 * (lo_b[i, 0] + hi_b[i, 0]) - 0.5 * (lo_a[i, 0] + hi_a[i, 0])
+                d1 = 0.5 * (lo_b[i, 1] + hi_b[i, 1]) - 0.5 * (lo_a[i, 1] + hi_a[i, 1])
+                d2 = 0.5 * (lo_b[i, 2] + hi_b[i, 2]) - 0.5 * (lo_a[i, 2] + hi_a[i, 2])
+                dn = max(np.sqrt(d0 * d0 + d1 * d1 + d2 * d2), 1e-300)
+                d0, d1, d2 = d0 / dn, d1 / dn, d2 / dn
+                axes[0, 0], axes[0, 1], axes[0, 2] = 0.0, d2, -d1
+                axes[1, 0], axes[1, 1], axes[1, 2] = -d2, 0.0, d0
+                axes[2, 0], axes[2, 1], axes[2, 2] = d1, -d0, 0.0
+                for q in range(3):
+                    ca[q] = 0.0
+                    ra[q] = 0.0
+                    cb[q] = 0.0
+                    rb[q] = 0.0
+                    for x in range(3):
+                        ca[q] += axes[q, x] * 0.5 * (lo_a[i, x] + hi_a[i, x])
+                        ra[q] += abs(axes[q, x]) * 0.5 * (hi_a[i, x] - lo_a[i, x])
+                        cb[q] += axes[q, x] * 0.5 * (lo_b[i, x] + hi_b[i, x])
+                        rb[q] += abs(axes[q, x]) * 0.5 * (hi_b[i, x] - lo_b[i, x])
+                have_axes = True
+            apart = False
+            for q in range(3):
+                co = 0.0
+                ro = 0.0
+                for x in range(3):
+                    co += axes[q, x] * 0.5 * (occ_lo[j, x] + occ_hi[j, x])
+                    ro += abs(axes[q, x]) * 0.5 * (occ_hi[j, x] - occ_lo[j, x])
+                scale = tol_m * np.sqrt(axes[q, 0] ** 2 + axes[q, 1] ** 2 + axes[q, 2] ** 2)
+                h_lo = min(ca[q] - ra[q], cb[q] - rb[q])
+                h_hi = max(ca[q] + ra[q], cb[q] + rb[q])
+                if co + ro < h_lo + scale or co - ro > h_hi - scale:
+                    apart = True
+                    break
+            if not apart:
+                out[i] = False
+                break
+    return out

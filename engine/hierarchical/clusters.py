@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels import cluster_pair_terms, shaft_clear_boxes
 from ..rays import RayTracer
 from .elements import MIDPOINTS, Forest
 
@@ -375,6 +376,39 @@ def shaft_clear(
     return ~meets.any(axis=1)
 
 
+def pair_terms(
+    cl: RootClusters, r: np.ndarray, s: np.ndarray, tol_m: float, separation: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((k,) whether node pairs (r, s) (k,) may see each other (``nodes_facing``), (k,)
+    whether they lie wholly in front of each other's planes and are well separated,
+    |c_r − c_s| > ``separation`` × (r_r + r_s), (k,) F̂_rs (``kernel_form_factors``) for
+    those, else 0 [-]), by the compiled kernel ``engine.kernels.cluster_pair_terms``."""
+    return cluster_pair_terms(
+        np.ascontiguousarray(r, np.int64), np.ascontiguousarray(s, np.int64), cl.lo_m, cl.hi_m, cl.centroid_m,
+        cl.normal, cl.radius_m, cl.quad_m, cl.quad_w, cl.area_m2, float(tol_m), float(separation),
+    )  # fmt: skip
+
+
+def shaft_clear_fast(
+    cl: RootClusters,
+    lo_a: np.ndarray,
+    hi_a: np.ndarray,
+    lo_b: np.ndarray,
+    hi_b: np.ndarray,
+    own_a: np.ndarray,
+    own_b: np.ndarray,
+    tol_m: float,
+) -> np.ndarray:
+    """``shaft_clear`` with own surfaces ``own_a``, ``own_b`` (k,) (the same array twice
+    for one), by the compiled kernel ``engine.kernels.shaft_clear_boxes``: pair by pair,
+    stopping at the first occluder that meets the shaft (no (k, surfaces) temporaries)."""
+    c = np.ascontiguousarray
+    return shaft_clear_boxes(
+        c(lo_a, float), c(hi_a, float), c(lo_b, float), c(hi_b, float), c(own_a, np.int64), c(own_b, np.int64),
+        cl.occluder_lo_m, cl.occluder_hi_m, float(tol_m),
+    )  # fmt: skip
+
+
 def hashed_uniforms(keys: np.ndarray, count: int) -> np.ndarray:
     """(k, count) numbers in [0, 1) that depend only on each key (k,) uint64 and their
     position (splitmix64's finaliser), so that a link's rays do not depend on the order or
@@ -487,22 +521,19 @@ def link_clusters(
         next_r, next_s = [], []
         for a in range(0, len(r), block):
             rb, sb = r[a : a + block], s[a : a + block]
-            ok, wholly = nodes_facing(cl, rb, sb, offset_m)
-            rb, sb, wholly = rb[ok], sb[ok], wholly[ok]
-            d = np.linalg.norm(cl.centroid_m[rb] - cl.centroid_m[sb], axis=1)
-            accept = wholly & (d > separation * (cl.radius_m[rb] + cl.radius_m[sb]))
-            f0 = np.zeros(len(rb))
-            f0[accept] = kernel_form_factors(cl, rb[accept], sb[accept])
+            ok, accept, f0 = pair_terms(cl, rb, sb, offset_m, separation)
+            rb, sb, accept, f0 = rb[ok], sb[ok], accept[ok], f0[ok]
             accept &= (f0 > 0) & (cl.reflectance[rb] * f0 * node_exitance_lm_m2[sb] <= tolerance_lm_m2)
             clear = np.zeros(len(rb), bool)
             ra, sa = rb[accept], sb[accept]
-            clear[accept] = shaft_clear(
+            clear[accept] = shaft_clear_fast(
                 cl,
                 cl.lo_m[ra],
                 cl.hi_m[ra],
                 cl.lo_m[sa],
                 cl.hi_m[sa],
-                (cl.surface[ra], cl.surface[sa]),
+                cl.surface[ra],
+                cl.surface[sa],
                 offset_m,
             )
             few = (cl.n_members[rb] <= trace_members) & (cl.n_members[sb] <= trace_members)

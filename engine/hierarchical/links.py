@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..contour import contour_form_factor
+from ..kernels import element_link_form_factors
 from ..rays import RayTracer
 from .elements import MIDPOINTS, Forest
 
@@ -49,6 +50,19 @@ def unoccluded_form_factors(forest: Forest, r: np.ndarray, s: np.ndarray, offset
         ff = contour_form_factor(pts, nrm[:, None, :], forest.polygons_m(ss)[:, None, :, :])
         out[a : a + BLOCK_LINKS] = ff.mean(axis=1)
     return out
+
+
+def candidate_form_factors(
+    forest: Forest, r: np.ndarray, s: np.ndarray, offset_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """((k,) ``facing``, (k,) ``unoccluded_form_factors`` where facing, else 0 [-]) of
+    candidate links (r, s) (k,), by the compiled kernel ``engine.kernels.
+    element_link_form_factors`` (one pass per pair; the numpy functions above are its
+    reference, tests/engine/hierarchical/test_link_kernels.py)."""
+    return element_link_form_factors(
+        np.ascontiguousarray(r, np.int64), np.ascontiguousarray(s, np.int64), forest.origin_m, forest.edge_u_m,
+        forest.edge_v_m, forest.normal, float(offset_m), float(offset_m),
+    )  # fmt: skip
 
 
 def visibility(

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..rays import RayTracer
 from .elements import Forest
-from .links import facing, unoccluded_form_factors, visibility
+from .links import candidate_form_factors, visibility
 
 
 @dataclass(frozen=True)
@@ -81,9 +81,8 @@ def refine_links(
     accepted = [Links(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))]
     r, s = np.asarray(receiver, np.int64), np.asarray(source, np.int64)
     while len(r):
-        ok = facing(forest, r, s, offset_m)
-        r, s = r[ok], s[ok]
-        f0 = unoccluded_form_factors(forest, r, s, offset_m)
+        ok, f0 = candidate_form_factors(forest, r, s, offset_m)
+        r, s, f0 = r[ok], s[ok], f0[ok]
         want = (forest.reflectance[r] * f0 * b[s] > tolerance_lm_m2) | (f0 <= 0)
         r_ok, s_ok = can_split(r), can_split(s)
         larger_r = forest.area_m2[r] >= forest.area_m2[s]

@@ -23,8 +23,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..contour import contour_form_factor
+from ..kernels import point_element_form_factors
 from ..rays import RayTracer, ray_offset_m
-from .clusters import SEPARATION, RootClusters, box_corners, shaft_clear
+from .clusters import SEPARATION, RootClusters, box_corners, shaft_clear_fast
 from .elements import Forest
 from .solve import pull
 
@@ -139,7 +140,8 @@ def point_cluster_stage(
         apart = np.linalg.norm(origin_m[i] - cl.centroid_m[s], axis=1) > separation * cl.radius_m[s]
         accept = apart & wholly & (f0 > 0) & (f0 * total[s] <= tolerance_lx)
         sa, pa = s[accept], origin_m[i[accept]]
-        accept[accept] = shaft_clear(cl, cl.lo_m[sa], cl.hi_m[sa], pa, pa, (cl.surface[sa],), offset_m)
+        own = cl.surface[sa]
+        accept[accept] = shaft_clear_fast(cl, cl.lo_m[sa], cl.hi_m[sa], pa, pa, own, own, offset_m)
         ki, ks = i[accept], s[accept]
         f = f0[accept]
         for c in range(out.shape[1]):
@@ -187,9 +189,10 @@ def gathered_indirect_lx(
             clusters, node_b, origin, nrm, offset_m, tolerance_lx, separation
         )
     while len(i):
-        ok = _in_front(forest, s, origin[i], nrm[i], offset_m)
-        i, s = i[ok], s[ok]
-        f0 = _unoccluded(forest, s, origin[i], nrm[i])
+        ok, f0 = point_element_form_factors(
+            origin[i], nrm[i], s, forest.origin_m, forest.edge_u_m, forest.edge_v_m, forest.normal, offset_m
+        )  # the compiled ``_in_front`` and ``_unoccluded`` (engine.kernels)
+        i, s, f0 = i[ok], s[ok], f0[ok]
         split = (f0 * total[s] > tolerance_lx) & (forest.first_child[s] >= 0)
         keep = ~split & (f0 > 0)
         ki, ks = i[keep], s[keep]
