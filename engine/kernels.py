@@ -348,10 +348,12 @@ def element_link_form_factors(r, s, origin, edge_u, edge_v, normal, offset_m, to
     midpoints lifted ``offset_m`` off it (``links.unoccluded_form_factors``), else 0.
 
     origin, edge_u, edge_v, normal : (e, 3) float64 of the forest [m]
-    returns (facing (k,) bool, F̂ (k,) float64 [-])
+    returns (facing (k,) bool, F̂ (k,) float64 [-], wholly (k,) bool: every corner of
+    each more than ``tol_m`` in front of the other's plane)
     """
     k = r.shape[0]
     facing = np.zeros(k, np.bool_)
+    wholly = np.zeros(k, np.bool_)
     ff = np.zeros(k)
     pr = np.empty((4, 3))
     ps = np.empty((4, 3))
@@ -362,6 +364,8 @@ def element_link_form_factors(r, s, origin, edge_u, edge_v, normal, offset_m, to
         _element_polygon(b, origin, edge_u, edge_v, ps)
         s_ahead = -np.inf
         r_ahead = -np.inf
+        s_least = np.inf
+        r_least = np.inf
         for q in range(4):
             ds = 0.0
             dr = 0.0
@@ -370,9 +374,12 @@ def element_link_form_factors(r, s, origin, edge_u, edge_v, normal, offset_m, to
                 dr += (pr[q, x] - origin[b, x]) * normal[b, x]
             s_ahead = max(s_ahead, ds)
             r_ahead = max(r_ahead, dr)
+            s_least = min(s_least, ds)
+            r_least = min(r_least, dr)
         if not (s_ahead > tol_m and r_ahead > tol_m):
             continue
         facing[i] = True
+        wholly[i] = s_least > tol_m and r_least > tol_m
         nx, ny, nz = normal[a, 0], normal[a, 1], normal[a, 2]
         acc = 0.0
         for q in range(4):
@@ -382,7 +389,7 @@ def element_link_form_factors(r, s, origin, edge_u, edge_v, normal, offset_m, to
             pz = origin[a, 2] + u * edge_u[a, 2] + v * edge_v[a, 2] + offset_m * nz
             acc += point_polygon_form_factor(px, py, pz, nx, ny, nz, ps, clip)
         ff[i] = acc / 4
-    return facing, ff
+    return facing, ff, wholly
 
 
 @njit(nogil=True, cache=True)

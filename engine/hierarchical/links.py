@@ -54,11 +54,12 @@ def unoccluded_form_factors(forest: Forest, r: np.ndarray, s: np.ndarray, offset
 
 def candidate_form_factors(
     forest: Forest, r: np.ndarray, s: np.ndarray, offset_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """((k,) ``facing``, (k,) ``unoccluded_form_factors`` where facing, else 0 [-]) of
-    candidate links (r, s) (k,), by the compiled kernel ``engine.kernels.
-    element_link_form_factors`` (one pass per pair; the numpy functions above are its
-    reference, tests/engine/hierarchical/test_link_kernels.py)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((k,) ``facing``, (k,) ``unoccluded_form_factors`` where facing, else 0 [-], (k,)
+    whether each lies wholly in front of the other's plane) of candidate links (r, s)
+    (k,), by the compiled kernel ``engine.kernels.element_link_form_factors`` (one pass
+    per pair; the numpy functions above are its reference,
+    tests/engine/hierarchical/test_link_kernels.py)."""
     return element_link_form_factors(
         np.ascontiguousarray(r, np.int64), np.ascontiguousarray(s, np.int64), forest.origin_m, forest.edge_u_m,
         forest.edge_v_m, forest.normal, float(offset_m), float(offset_m),
@@ -66,12 +67,51 @@ def candidate_form_factors(
 
 
 def visibility(
-    forest: Forest, r: np.ndarray, s: np.ndarray, tracer: RayTracer, offset_m: float
+    forest: Forest,
+    r: np.ndarray,
+    s: np.ndarray,
+    tracer: RayTracer,
+    offset_m: float,
+    clear: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(k,) fraction of the four shadow rays from r's midpoints to s's that arrive."""
-    if len(r) == 0:
-        return np.zeros(0)
+    """(k,) fraction of the four shadow rays from r's midpoints to s's that arrive; links
+    marked ``clear`` (k,) bool (nothing can stand between them: ``shafts_clear``) get 1
+    without rays."""
+    out = np.ones(len(r))
+    todo = np.arange(len(r)) if clear is None else np.flatnonzero(~clear)
+    if len(todo) == 0:
+        return out
+    r, s = r[todo], s[todo]
     origins = forest.points_m(r, MIDPOINTS) + offset_m * forest.normal[r, None, :]
     targets = forest.points_m(s, MIDPOINTS[PAIRING]) + offset_m * forest.normal[s, None, :]
     blocked = tracer.occluded(origins.reshape(-1, 3), targets.reshape(-1, 3)).reshape(len(r), 4)
-    return 1.0 - blocked.mean(axis=1)
+    out[todo] = 1.0 - blocked.mean(axis=1)
+    return out
+
+
+def element_boxes(forest: Forest, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (k, 3), hi (k, 3)) bounding boxes of elements ``ids`` (k,) [m]."""
+    poly = forest.polygons_m(ids)
+    return poly.min(axis=1), poly.max(axis=1)
+
+
+def shafts_clear(
+    forest: Forest, occluders, r: np.ndarray, s: np.ndarray, wholly: np.ndarray, offset_m: float
+) -> np.ndarray:
+    """(k,) whether no shadow ray of link (r, s) (k,) can be blocked: the two lie wholly
+    in front of each other's planes (``wholly`` (k,), so no segment between them crosses
+    either's own surface) and no other surface's box meets the shaft between their boxes
+    (``clusters.shaft_clear`` on the occluder boxes of ``occluders``, a RootClusters)."""
+    from .clusters import shaft_clear_fast
+
+    out = np.zeros(len(r), bool)
+    idx = np.flatnonzero(wholly)
+    if len(idx) == 0:
+        return out
+    a, b = r[idx], s[idx]
+    lo_a, hi_a = element_boxes(forest, a)
+    lo_b, hi_b = element_boxes(forest, b)
+    surface = occluders.surface
+    own_a, own_b = surface[forest.root_patch[a]], surface[forest.root_patch[b]]
+    out[idx] = shaft_clear_fast(occluders, lo_a, hi_a, lo_b, hi_b, own_a, own_b, offset_m)
+    return out

@@ -224,7 +224,7 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
         rr, ss = np.meshgrid(np.arange(n_roots), np.arange(n_roots), indexing="ij")
         off = rr != ss
         cand_r, cand_s = rr[off], ss[off]
-    links, b = refine_links(forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample)
+    links, b = refine_links(forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample, clusters)
     t["links"] = time.perf_counter() - t0
     t["solve"] = 0.0
     rounds = 0
@@ -256,7 +256,9 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
         if len(cand_r) == 0:
             t["links"] += time.perf_counter() - t0
             break
-        new, b = refine_links(forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample)
+        new, b = refine_links(
+            forest, cand_r, cand_s, b, can_split, link_tol, tracer, offset, sample, clusters
+        )
         links = Links.concat([links.select(~again), new])
         t["links"] += time.perf_counter() - t0
     leaves = forest.leaves

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..rays import RayTracer
 from .elements import Forest
-from .links import candidate_form_factors, visibility
+from .links import candidate_form_factors, shafts_clear, visibility
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,12 @@ def refine_links(
     tracer: RayTracer,
     offset_m: float,
     on_new_elements: Callable[[], None],
+    occluders=None,
 ) -> tuple[Links, np.ndarray]:
-    """Refine candidate links until every one is accepted (see module doc).
+    """Refine candidate links until every one is accepted (see module doc). With
+    ``occluders`` (the ``clusters.RootClusters`` of the roots) an accepted link whose
+    shaft is clear (``links.shafts_clear``) casts no shadow rays: its visibility is 1,
+    as its rays would find.
 
     returns (accepted links, exitance extended to elements created on the way)
     """
@@ -81,8 +85,8 @@ def refine_links(
     accepted = [Links(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))]
     r, s = np.asarray(receiver, np.int64), np.asarray(source, np.int64)
     while len(r):
-        ok, f0 = candidate_form_factors(forest, r, s, offset_m)
-        r, s, f0 = r[ok], s[ok], f0[ok]
+        ok, f0, wholly = candidate_form_factors(forest, r, s, offset_m)
+        r, s, f0, wholly = r[ok], s[ok], f0[ok], wholly[ok]
         want = (forest.reflectance[r] * f0 * b[s] > tolerance_lm_m2) | (f0 <= 0)
         r_ok, s_ok = can_split(r), can_split(s)
         larger_r = forest.area_m2[r] >= forest.area_m2[s]
@@ -90,7 +94,8 @@ def refine_links(
         split_s = want & ~split_r & s_ok
         keep = ~(split_r | split_s) & (f0 > 0)
         kr, ks = r[keep], s[keep]
-        f = f0[keep] * visibility(forest, kr, ks, tracer, offset_m)
+        clear = None if occluders is None else shafts_clear(forest, occluders, kr, ks, wholly[keep], offset_m)
+        f = f0[keep] * visibility(forest, kr, ks, tracer, offset_m, clear)
         seen = f > 0
         accepted.append(Links(kr[seen], ks[seen], f[seen], f0[keep][seen]))
         before = forest.n

@@ -64,18 +64,32 @@ def _unoccluded(forest: Forest, s: np.ndarray, points_m: np.ndarray, normals: np
 
 
 def _visible_fraction(
-    forest: Forest, s: np.ndarray, points_m: np.ndarray, tracer: RayTracer, offset_m: float
+    forest: Forest,
+    s: np.ndarray,
+    points_m: np.ndarray,
+    tracer: RayTracer,
+    offset_m: float,
+    clusters: RootClusters | None = None,
 ) -> np.ndarray:
-    """(k,) fraction of the 16 shadow rays from p to the VISIBILITY_GRID on s that arrive."""
-    out = np.empty(len(s))
+    """(k,) fraction of the 16 shadow rays from p to the VISIBILITY_GRID on s that arrive.
+    With ``clusters`` a link whose shaft is clear (no surface but s's own has a box that
+    meets the hull of p and s's box: ``clusters.shaft_clear``; p lies in front of s's
+    plane, so no segment crosses s's own surface) gets 1 without rays."""
+    out = np.ones(len(s))
     q = len(VISIBILITY_GRID)
     for a in range(0, len(s), BLOCK_PAIRS):
-        sl = slice(a, a + BLOCK_PAIRS)
-        ss = s[sl]
-        targets = forest.points_m(ss, VISIBILITY_GRID) + offset_m * forest.normal[ss, None, :]
-        origins = np.repeat(points_m[sl], q, axis=0)
-        blocked = tracer.occluded(origins, targets.reshape(-1, 3)).reshape(len(ss), q)
-        out[sl] = 1.0 - blocked.mean(axis=1)
+        ss, pp = s[a : a + BLOCK_PAIRS], points_m[a : a + BLOCK_PAIRS]
+        todo = np.arange(len(ss))
+        if clusters is not None:
+            poly = forest.polygons_m(ss)
+            own = clusters.surface[forest.root_patch[ss]]
+            clear = shaft_clear_fast(clusters, poly.min(axis=1), poly.max(axis=1), pp, pp, own, own, offset_m)
+            todo = np.flatnonzero(~clear)
+        st, pt = ss[todo], pp[todo]
+        targets = forest.points_m(st, VISIBILITY_GRID) + offset_m * forest.normal[st, None, :]
+        origins = np.repeat(pt, q, axis=0)
+        blocked = tracer.occluded(origins, targets.reshape(-1, 3)).reshape(len(st), q)
+        out[a + todo] = 1.0 - blocked.mean(axis=1)
     return out
 
 
@@ -196,7 +210,7 @@ def gathered_indirect_lx(
         split = (f0 * total[s] > tolerance_lx) & (forest.first_child[s] >= 0)
         keep = ~split & (f0 > 0)
         ki, ks = i[keep], s[keep]
-        f = f0[keep] * _visible_fraction(forest, ks, origin[ki], tracer, offset_m)
+        f = f0[keep] * _visible_fraction(forest, ks, origin[ki], tracer, offset_m, clusters)
         for c in range(cols.shape[1]):
             out[:, c] += np.bincount(ki, weights=f * cols[ks, c], minlength=len(p))
         links += len(ki)

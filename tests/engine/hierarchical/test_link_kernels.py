@@ -64,9 +64,14 @@ def test_element_link_kernel_matches_numpy(room):
     rng = np.random.default_rng(3)
     r = rng.integers(0, forest.n, 20000)
     s = rng.integers(0, forest.n, 20000)
-    ok, f0 = candidate_form_factors(forest, r, s, off)
+    ok, f0, wholly = candidate_form_factors(forest, r, s, off)
     want = facing(forest, r, s, off)
     np.testing.assert_array_equal(ok, want)
+    pr, ps = forest.polygons_m(r), forest.polygons_m(s)
+    s_all = np.einsum("kqi,ki->kq", ps - forest.origin_m[r, None, :], forest.normal[r]).min(axis=1) > off
+    r_all = np.einsum("kqi,ki->kq", pr - forest.origin_m[s, None, :], forest.normal[s]).min(axis=1) > off
+    np.testing.assert_array_equal(wholly, want & s_all & r_all)
+    assert 0.1 < wholly.mean() < want.mean()
     assert 0.2 < want.mean() < 0.9  # both kinds of pair are tested
     ref = unoccluded_form_factors(forest, r[want], s[want], off)
     # same formulas, different summation order: agreement to rounding
