@@ -55,12 +55,16 @@ UNIFORM_M = (0.41, 0.25, 0.182, 0.128)
 ADAPTIVE = (
     # (root patch size [m], mesh_levels, mesh_tolerance)
     (2.0, 4, 0.5),
-    (2.0, 3, 0.5),
     (1.0, 3, 0.5),
-    (2.0, 4, 1.0),
+    (2.0, 2, 0.1),
+    (2.0, 2, 0.03),
+    (1.0, 1, 0.03),
 )
-QUICK_UNIFORM_M = (0.25, 0.128)
-QUICK_ADAPTIVE = ((2.0, 4, 0.5), (2.0, 3, 0.5))
+"""Adaptive settings: the two the lead first tried (the default tolerance 0.5), then
+tighter tolerances on shallow meshes (on this floor the sensors' error follows the link
+tolerance, mesh_tolerance × ``simulate.LINK_SHARE``, while the depth mostly costs time)."""
+QUICK_UNIFORM_M = (0.41, 0.128)
+QUICK_ADAPTIVE = ((2.0, 4, 0.5), (2.0, 2, 0.03))
 
 
 def floor_document(settings: dict) -> dict:
