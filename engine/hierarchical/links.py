@@ -14,12 +14,17 @@ The unoccluded sum is also the upper bound the refinement oracle uses.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..contour import contour_form_factor
 from ..kernels import element_link_form_factors
 from ..rays import RayTracer
 from .elements import MIDPOINTS, Forest
+
+if TYPE_CHECKING:
+    from .clusters import RootClusters
 
 BLOCK_LINKS = 50_000
 PAIRING = np.array([3, 2, 1, 0])
@@ -96,7 +101,7 @@ def element_boxes(forest: Forest, ids: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def shafts_clear(
-    forest: Forest, occluders, r: np.ndarray, s: np.ndarray, wholly: np.ndarray, offset_m: float
+    forest: Forest, occluders: RootClusters, r: np.ndarray, s: np.ndarray, wholly: np.ndarray, offset_m: float
 ) -> np.ndarray:
     """(k,) whether no shadow ray of link (r, s) (k,) can be blocked: the two lie wholly
     in front of each other's planes (``wholly`` (k,), so no segment between them crosses

@@ -33,12 +33,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..rays import RayTracer
 from .elements import Forest
 from .links import candidate_form_factors, shafts_clear, visibility
+
+if TYPE_CHECKING:
+    from .clusters import RootClusters
 
 
 @dataclass(frozen=True)
@@ -72,7 +76,7 @@ def refine_links(
     tracer: RayTracer,
     offset_m: float,
     on_new_elements: Callable[[], None],
-    occluders=None,
+    occluders: RootClusters | None = None,
 ) -> tuple[Links, np.ndarray]:
     """Refine candidate links until every one is accepted (see module doc). With
     ``occluders`` (the ``clusters.RootClusters`` of the roots) an accepted link whose

@@ -27,6 +27,7 @@ from ..kernels import point_element_form_factors
 from ..rays import RayTracer, ray_offset_m
 from .clusters import SEPARATION, RootClusters, box_corners, shaft_clear_fast
 from .elements import Forest
+from .links import element_boxes
 from .solve import pull
 
 BLOCK_PAIRS = 50_000
@@ -81,9 +82,9 @@ def _visible_fraction(
         ss, pp = s[a : a + BLOCK_PAIRS], points_m[a : a + BLOCK_PAIRS]
         todo = np.arange(len(ss))
         if clusters is not None:
-            poly = forest.polygons_m(ss)
+            lo, hi = element_boxes(forest, ss)
             own = clusters.surface[forest.root_patch[ss]]
-            clear = shaft_clear_fast(clusters, poly.min(axis=1), poly.max(axis=1), pp, pp, own, own, offset_m)
+            clear = shaft_clear_fast(clusters, lo, hi, pp, pp, own, own, offset_m)
             todo = np.flatnonzero(~clear)
         st, pt = ss[todo], pp[todo]
         targets = forest.points_m(st, VISIBILITY_GRID) + offset_m * forest.normal[st, None, :]

@@ -17,17 +17,7 @@ from engine.hierarchical.links import candidate_form_factors, facing, unoccluded
 from engine.hierarchical.sensors import _in_front, _unoccluded
 from engine.kernels import point_element_form_factors, point_polygon_form_factor
 from tests.engine.hierarchical.test_clusters import clusters_of, furnished_room
-
-
-def howell_corner(a_m: float, b_m: float, c_m: float) -> float:
-    """Differential element to a parallel a × b rectangle c away, the element facing it
-    and opposite one corner (Howell's catalogue B-3; Siegel & Howell, Thermal Radiation
-    Heat Transfer, appendix C)."""
-    x, y = a_m / c_m, b_m / c_m
-    return (
-        x / np.sqrt(1 + x * x) * np.arctan(y / np.sqrt(1 + x * x))
-        + y / np.sqrt(1 + y * y) * np.arctan(x / np.sqrt(1 + y * y))
-    ) / (2 * np.pi)
+from tests.engine.test_direct import corner_ff
 
 
 def test_point_polygon_form_factor_against_howell():
@@ -36,18 +26,20 @@ def test_point_polygon_form_factor_against_howell():
     poly = np.array([[0, 0, 1.5], [0, 3, 1.5], [2, 3, 1.5], [2, 0, 1.5]], float)
     clip = np.empty((5, 3))
     f = point_polygon_form_factor(0.0, 0.0, 0.0, 0.0, 0.0, 1.0, poly, clip)
-    assert f == pytest.approx(howell_corner(2.0, 3.0, 1.5), rel=1e-12)
-    # seen from behind: nothing; tilted so the rectangle straddles the tangent plane: the
-    # part in front only, which is the x ≥ 0 half of a rectangle centred over the point
+    assert f == pytest.approx(corner_ff(2.0, 3.0, 1.5), rel=1e-12)  # Howell's catalogue B-3
+    # seen from behind: nothing
     assert point_polygon_form_factor(0.0, 0.0, 3.0, 0.0, 0.0, 1.0, poly, clip) == 0.0
+    # a receiver facing +x under a 4 × 3 m rectangle that straddles its tangent plane
+    # x = 0: clipped, it sees exactly the x ≥ 0 half, a polygon wholly in front
     wide = np.array([[-2, 0, 1.5], [-2, 3, 1.5], [2, 3, 1.5], [2, 0, 1.5]], float)
-    tilted = point_polygon_form_factor(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, wide, clip)
-    # receiver facing +x: the polygon's part at x ≥ 0 is the 2 × 3 rectangle above, seen
-    # edge-on-ish; compare with the numpy contour integral on the clipped half
+    half = np.array([[0, 0, 1.5], [0, 3, 1.5], [2, 3, 1.5], [2, 0, 1.5]], float)
+    clipped = point_polygon_form_factor(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, wide, clip)
+    whole = point_polygon_form_factor(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, half, clip)
+    assert clipped > 0.02 and clipped == pytest.approx(whole, rel=1e-12)
     from engine.contour import contour_form_factor
 
     ref = contour_form_factor(np.zeros((1, 3)), np.array([[1.0, 0, 0]]), wide[None])[0]
-    assert tilted == pytest.approx(ref, rel=1e-12, abs=1e-15) and tilted > 0
+    assert clipped == pytest.approx(ref, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
