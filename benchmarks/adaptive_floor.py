@@ -167,8 +167,7 @@ def main() -> None:
     lines = [
         "# The adaptive mesh on the open-plan floor (benchmarks/adaptive_floor.py)",
         "",
-        load_line(load_before, load_after),
-        f"; {os.cpu_count()} logical cores.",
+        f"{load_line(load_before, load_after)}; {os.cpu_count()} logical cores.",
         "",
         "Scene: `scale_bench.open_plan_floor` (30 × 20 × 3 m, 24 panels in 4 groups, 24 desks, electric "
         f"light only), its workplane grid ({len(truth)} sensors), 'standard' rays. Time: `simulate`, median "
