@@ -13,7 +13,13 @@ from engine.hierarchical.clusters import (
     shaft_clear,
     shaft_clear_fast,
 )
-from engine.hierarchical.links import candidate_form_factors, facing, unoccluded_form_factors
+from engine.hierarchical.links import (
+    candidate_form_factors,
+    facing,
+    shafts_clear,
+    unoccluded_form_factors,
+    visibility,
+)
 from engine.hierarchical.sensors import _in_front, _unoccluded
 from engine.kernels import point_element_form_factors, point_polygon_form_factor
 from tests.engine.hierarchical.test_clusters import clusters_of, furnished_room
@@ -112,3 +118,26 @@ def test_cluster_kernels_match_numpy(room):
     p = rng.uniform([0, 0, 0.5], [5, 6, 1.0], (len(s), 3))
     got = shaft_clear_fast(cl, lb, hb, p, p, own_b, own_b, off)
     np.testing.assert_array_equal(got, shaft_clear(cl, lb, hb, p, p, (own_b,), off))
+
+
+def test_links_with_a_clear_shaft_cast_no_rays_and_lose_nothing():
+    # On the furnished room (desks between floor, walls and ceiling) the links marked
+    # clear by links.shafts_clear get visibility 1 without rays: every one of their four
+    # rays arrives when traced, and the others keep their traced visibility.
+    scene = furnished_room()
+    _, forest, cl, tracer, off = clusters_of(scene)
+    forest.subdivide(np.arange(forest.n))
+    rng = np.random.default_rng(6)
+    r = rng.integers(0, forest.n, 30000)
+    s = rng.integers(0, forest.n, 30000)
+    ok, _, wholly = candidate_form_factors(forest, r, s, off)
+    r, s, wholly = r[ok], s[ok], wholly[ok]
+    clear = shafts_clear(forest, cl, r, s, wholly, off)
+    assert 0.1 < clear.mean() < 0.9  # both kinds
+    traced = visibility(forest, r, s, tracer, off)
+    assert (traced[clear] == 1.0).all()
+    before = tracer.rays_cast
+    skipped = visibility(forest, r, s, tracer, off, clear)
+    assert tracer.rays_cast - before == 4 * (~clear).sum()
+    np.testing.assert_array_equal(skipped, traced)
+    assert (traced[~clear] < 1).any()  # the shaft test is not vacuous: some are blocked
