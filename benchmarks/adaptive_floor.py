@@ -1,8 +1,8 @@
 """The adaptive mesh on the issue's own scene (issue 13): sensor error against elements,
 time and peak memory on the open-plan floor, uniform meshes against adaptive ones.
 
-    python benchmarks/adaptive_floor.py                   # about 8 minutes on an idle machine
-    python benchmarks/adaptive_floor.py --quick           # one run each, fewer cases (~3 minutes)
+    python benchmarks/adaptive_floor.py                   # 8 minutes at load 2-4 on 2 cores (less idle)
+    python benchmarks/adaptive_floor.py --quick           # one run each, four cases (~2 minutes), no file written
     python benchmarks/adaptive_floor.py --make-reference  # recompute the cached reference (minutes)
 
 Scene: ``benchmarks/scale_bench.open_plan_floor`` (30 × 20 × 3 m, 24 panels in 4 groups,
