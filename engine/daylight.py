@@ -493,6 +493,15 @@ def _expand(ptr: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return pair, start + np.arange(counts.sum())
 
 
+class StratumMidpoints:
+    """Stands for the seeded generator of ``_opening_pairs``: ``random`` gives 0.5, so each
+    stratum's point is its midpoint, the same for every receiver (a deterministic midpoint
+    rule over the cells: ``through_openings_lx(midpoints=True)``)."""
+
+    def random(self, shape) -> np.ndarray:
+        return np.full(shape, 0.5)
+
+
 def _jittered_points(ds: DaylightScene, grid, q: np.ndarray, rng: np.random.Generator, per_side: int):
     """One uniformly random point in each stratum q (m,): points (m, 3) [m] and the area
     each stands for [m²] (m,) (an unbiased area quadrature of the cells)."""
@@ -584,6 +593,7 @@ def through_openings_lx(
     seed: int = 0,
     block: int = 1024,
     per_side: int = CELL_POINTS,
+    midpoints: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Path (a): light arriving through each opening cell: sky [lx] (m,) and ground per unit
     ground luminance [lx per cd/m²] (m,).
@@ -593,7 +603,9 @@ def through_openings_lx(
     stratum (``_through_cell_values``; seeded). At the default 3 × 3 the mean sky component
     of 25 points under a roof opening half-hidden by a bar spreads by 0.2 % over seeds
     (0.8 % at 2 × 2; patches use one point per piece: still unbiased, and the solve
-    averages them).
+    averages them). ``midpoints``: the strata's midpoints instead (``StratumMidpoints``):
+    no noise, and every receiver sees the same cell points (the adaptive mesh's E₀,
+    engine.hierarchical.daylight).
     """
     m = len(points_m)
     sky_out = np.zeros(m)
@@ -603,7 +615,9 @@ def through_openings_lx(
     grid = _cell_grid(ds, per_side)
     for a, count, r, c, f, origin, rng in _opening_pairs(ds, points_m, normals, seed, block):
         n = normals[a : a + count]
-        sky_v, ground_v = _through_cell_values(ds, sky, origin[r], n[r], c, grid, rng)
+        sky_v, ground_v = _through_cell_values(
+            ds, sky, origin[r], n[r], c, grid, StratumMidpoints() if midpoints else rng
+        )
         sky_out[a : a + count] += np.bincount(r, weights=f * sky_v, minlength=count)
         ground_out[a : a + count] += np.bincount(r, weights=f * ground_v, minlength=count)
     return sky_out, ground_out
@@ -671,10 +685,13 @@ def _one_hot(index: np.ndarray, n: int):
     return sp.csr_matrix((np.ones(len(index)), (np.arange(len(index)), index)), shape=(len(index), n))
 
 
-def _open_sky_rays(ds: DaylightScene, points_m: np.ndarray, normals: np.ndarray, rays: int, seed: int):
+def _open_sky_rays(
+    ds: DaylightScene, points_m: np.ndarray, normals: np.ndarray, rays: int, seed: int, shared: bool = False
+):
     """Path (b)'s rays: cosine-weighted directions (m·rays, 3), rays per receiver
     consecutive, and each ray's τ if it leaves the scene without entering through an
-    opening, else 0 (m·rays,).
+    opening, else 0 (m·rays,). ``shared``: every receiver the same Sobol' shift (the same
+    directions in its own frame), so that receivers of one plane share their noise.
 
     ``trace_transmission(wanted_first=-1)``'s numbers, found with a first triangle-only
     pass (``first_hit``): a ray whose first hit is opaque has τ = 0, one whose first hit is
@@ -683,10 +700,11 @@ def _open_sky_rays(ds: DaylightScene, points_m: np.ndarray, normals: np.ndarray,
     are followed further. In a closed room every ray is settled by the first pass.
     """
     m = len(points_m)
-    samples = ShiftedSobol(rays, 2, m, seed, stream=3)
+    samples = ShiftedSobol(rays, 2, 1 if shared else m, seed, stream=3)
     frames = Frames(normals)
     idx = np.arange(m)
-    dirs = frames.cosine_directions(idx, *samples.dims(idx, (0, 1))).astype(float).reshape(-1, 3)
+    u = samples.dims(np.zeros(m, dtype=np.int64) if shared else idx, (0, 1))
+    dirs = frames.cosine_directions(idx, *u).astype(float).reshape(-1, 3)
     origins = np.broadcast_to((points_m + ds.offset_m * normals)[:, None, :], (m, rays, 3)).reshape(-1, 3)
     tri = first_hit(ds, origins, dirs)
     seen = (tri < 0).astype(float)
@@ -702,9 +720,16 @@ def _open_sky_rays(ds: DaylightScene, points_m: np.ndarray, normals: np.ndarray,
 
 
 def open_sky_lx(
-    ds: DaylightScene, sky: SkyDistribution, points_m: np.ndarray, normals: np.ndarray, rays: int, seed: int
+    ds: DaylightScene,
+    sky: SkyDistribution,
+    points_m: np.ndarray,
+    normals: np.ndarray,
+    rays: int,
+    seed: int,
+    shared: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Path (b): sky and ground seen directly, not through an opening.
+    """Path (b): sky and ground seen directly, not through an opening (``shared``: the
+    same directions from every receiver, ``_open_sky_rays``).
 
     returns (sky [lx] (m,), ground per unit ground luminance [lx per cd/m²] (m,), standard
     error of sky + its ground [lx] (m,))
@@ -712,7 +737,7 @@ def open_sky_lx(
     m = len(points_m)
     if m == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    d, seen = _open_sky_rays(ds, points_m, normals, rays, seed)
+    d, seen = _open_sky_rays(ds, points_m, normals, rays, seed, shared)
     up = d[:, 2] > 0
     sky_v = (seen * np.where(up, sky.luminance_cd_m2(d), 0.0)).reshape(m, rays) * np.pi
     ground_v = (seen * ~up).reshape(m, rays) * np.pi

@@ -34,16 +34,21 @@ def direct_at_points_lx(
     return direct_illuminance_lx(sources, points_m, normals, tracer, offset_m).sum(axis=0)
 
 
-def sample_direct(forest: Forest, sources: list[LightSource], tracer: RayTracer, offset_m: float) -> None:
+def sample_direct(
+    forest: Forest, sources: list[LightSource], tracer: RayTracer, offset_m: float, at_points=None
+) -> None:
     """Fill ``forest.direct_samples_lx`` and ``corner_samples_lx`` for every element that
-    has none yet."""
+    has none yet: E₀ of ``sources``, or ``at_points(points_m (m, 3), normals (m, 3))`` ->
+    (m,) [lx] when given (daylight, ``engine.hierarchical.daylight``)."""
     todo = np.flatnonzero(np.isnan(forest.direct_samples_lx[:, 0]))
     if len(todo) == 0:
         return
     st = np.concatenate([MIDPOINTS, CORNERS])
     pts = forest.points_m(todo, st).reshape(-1, 3)
     nrm = np.repeat(forest.normal[todo], len(st), axis=0)
-    e = direct_at_points_lx(sources, pts, nrm, tracer, offset_m).reshape(len(todo), len(st))
+    e = (
+        direct_at_points_lx(sources, pts, nrm, tracer, offset_m) if at_points is None else at_points(pts, nrm)
+    ).reshape(len(todo), len(st))
     forest.direct_samples_lx[todo] = e[:, :4]
     forest.corner_samples_lx[todo] = e[:, 4:]
 

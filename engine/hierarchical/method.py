@@ -158,11 +158,15 @@ def refine_by_direct_light(forest: Forest, tolerance_lx: float, max_level: int, 
         sample()
 
 
-def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = None) -> HierarchicalSolution:
+def hierarchical_radiosity(
+    scene: Scene, settings: HierarchySettings | None = None, direct_at_points=None
+) -> HierarchicalSolution:
     """Direct light from the scene's luminaires, then hierarchical radiosity (see ``refine``).
 
-    Daylight (sky, sun, glazing transmission) is not modelled here; apertures are
-    surfaces with their material's reflectance.
+    ``direct_at_points``: None, or a callable (points_m (m, 3), normals (m, 3)) -> E₀ (m,)
+    [lx] that gives the direct light in place of the luminaires' (daylight:
+    engine.hierarchical.daylight). Apertures are surfaces with their material's
+    reflectance; what glazing transmits leaves the room.
     """
     st = settings or HierarchySettings()
     t = {}
@@ -184,7 +188,7 @@ def hierarchical_radiosity(scene: Scene, settings: HierarchySettings | None = No
                 allowed=st.max_elements,
                 field="settings.mesh_tolerance",
             )
-        sample_direct(forest, sources, tracer, offset)
+        sample_direct(forest, sources, tracer, offset, direct_at_points)
 
     sample()
     mean_direct_lx = float(forest.area_m2 @ element_direct_lx(forest) / forest.area_m2.sum())

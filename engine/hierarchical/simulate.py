@@ -29,13 +29,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..daylight import daylight_scene
 from ..errors import SceneError
 from ..formfactors import hemisphere_form_factors
-from ..patches import PatchSet
+from ..geometry import plane_frame
+from ..patches import PatchSet, build_patches
 from ..rays import RayTracer, ray_offset_m
 from ..scene import ResolvedSettings, Scene
 from ..sensors import sensor_layouts, stacked_sensors
-from .direct import direct_at_points_lx, element_direct_lx
+from ..sky import prepare_sky
+from ..sources.daylight import SkyPaths
+from .daylight import DaylightE0
+from .direct import direct_at_points_lx, element_direct_lx, scene_sources
 from .elements import MIDPOINTS
 from .method import HierarchicalSolution, HierarchySettings, hierarchical_radiosity
 from .patchset import leaf_patch_set
@@ -49,6 +54,8 @@ SENSOR_SHARE = 1 / 100
 """Sensor-link tolerance [lx] over the direct-light oracle's [lx]: 0.29 lx for the desk
 room (docs/methods.md: rms 0.127 % against 0.123 % at 0.1 lx, in 40 % less time)."""
 MESH_FIELD = ("settings", "mesh")
+BEYOND_GLAZING_M = 1e-6
+"""A surface with a vertex this far behind a pane's plane, outside, is beyond it [m]."""
 MAX_ROOTS = 4000
 """Most root patches an adaptive run starts from. Its first links come from the root
 clusters (``clusters``), but every near pair of roots is still evaluated with contour form
@@ -57,14 +64,13 @@ factors and shadow rays; larger floors are not measured yet (docs/methods.md).""
 
 def adaptive_refusal(scene: Scene) -> str | None:
     """Why the adaptive mesh cannot solve ``scene`` (a sentence for ``settings.mesh``), or
-    None: it models luminaires and opaque surfaces only."""
+    None: it models luminaires, a sky with its sun, opaque surfaces, one-sided glazing and
+    holes (docs/methods.md, "The adaptive mesh in daylight")."""
     from ..colour import is_coloured
 
     def refuse(what: str) -> str:
         return f"'adaptive' does not support {what}; use settings.mesh = 'uniform'"
 
-    if scene.sky is not None:
-        return refuse("daylight (the scene has a sky)")
     if scene.annual is not None:
         return refuse("annual runs (the scene has an annual block)")
     if is_coloured(scene):
@@ -73,16 +79,42 @@ def adaptive_refusal(scene: Scene) -> str | None:
         return refuse("glare observers")
     if scene.en17037 is not None:
         return refuse("the en17037 block")
-    transmits = {k for k, m in scene.materials.items() if m.transmittance > 0}
-    for s in scene.surfaces:
-        if s.holes:
-            return refuse(f"holes (surface {s.name!r})")
-        if s.material in transmits or any(a.material in transmits for a in s.apertures):
-            return refuse(f"glazing (a transmitting material on surface {s.name!r})")
+    glazing = glazing_refusal(scene)
+    if glazing is not None:
+        return refuse(glazing)
     if scene.settings.form_factors != "hemisphere":
         return refuse(
             f"settings.form_factors = {scene.settings.form_factors!r} (it estimates its own form factors)"
         )
+    return None
+
+
+def glazing_refusal(scene: Scene) -> str | None:
+    """What of the scene's glazing the adaptive mesh cannot model, or None.
+
+    Its links and sensor links stop at glazing (reflected light does not cross a pane), so
+    it refuses glazing on a two-sided surface (an interior partition, lit from both sides)
+    and reflecting surfaces beyond a pane (an obstruction outside a window, whose reflected
+    light would enter through it): a surface with a vertex more than ``BEYOND_GLAZING_M``
+    behind the plane of a pane, on its outer side."""
+    transmits = {k for k, m in scene.materials.items() if m.transmittance > 0}
+    panes = []
+    for s in scene.surfaces:
+        glazed = [a.vertices for a in s.apertures if a.material in transmits]
+        if s.material in transmits:
+            glazed.append(s.vertices)
+        if glazed and s.two_sided:
+            return f"glazing on a two-sided surface (surface {s.name!r})"
+        panes += [(s.name, np.asarray(v, dtype=float)) for v in glazed]
+    for name, v in panes:
+        n = plane_frame(v).normal  # faces into the room, as the surface does
+        for s in scene.surfaces:
+            depth = (np.asarray(s.vertices, dtype=float) - v[0]) @ n
+            if s.material not in transmits and depth.min() < -BEYOND_GLAZING_M:
+                return (
+                    f"surfaces outside glazing (surface {s.name!r} lies beyond the pane on "
+                    f"{name!r}: its reflected light would enter through the pane)"
+                )
     return None
 
 
@@ -191,35 +223,45 @@ def simulate_adaptive_parts(
 ) -> AdaptiveParts:
     """Solve ``scene`` on the adaptive mesh (module doc); ``max_elements`` bounds its
     leaves (``hierarchy_settings``)."""
-    from ..direct import source_loss_lm
     from ..energy import energy_balance
-    from ..pipeline import SensorResult
+    from ..pipeline import material_arrays
     from ..solve import SolveResult
-    from ..sources.groups import SOURCE_LOSS_RAYS, Component, DirectLight, luminaire_groups
+    from ..sources.groups import DirectLight, luminaire_groups
 
     check_adaptive(scene)
     times: dict = {}
     t0 = time.perf_counter()
     report("mesh", 0.0)
+    coarse = build_patches(scene, settings.patch_size_m)
+    tracer = RayTracer(coarse.vertices_m, coarse.triangles)
+    offset = ray_offset_m(coarse.diagonal_m)
+    _, tau_coarse = material_arrays(scene, coarse)
+    sky = prepare_sky(scene.sky, scene.north_deg) if scene.sky is not None else None
+    ds = daylight_scene(scene, coarse, tau_coarse, settings.patch_size_m, tracer) if sky is not None else None
+    e0_at = None if sky is None else DaylightE0(ds, sky, scene_sources(scene), tracer, offset, settings.seed)
     try:
-        sol = hierarchical_radiosity(scene, hierarchy_settings(settings, max_elements))
+        sol = hierarchical_radiosity(
+            scene, hierarchy_settings(settings, max_elements), direct_at_points=e0_at
+        )
     except ValueError as exc:  # a surface whose pieces are not parallelograms
         raise SceneError(MESH_FIELD, f"'adaptive' {exc}") from exc
     times.update({f"{k}_s": v for k, v in sol.timings_s.items()})
-    coarse = sol.patches
-    tracer = RayTracer(coarse.vertices_m, coarse.triangles)
-    offset = ray_offset_m(coarse.diagonal_m)
     f = sol.forest
 
-    report("luminaire groups", 0.0)
+    report("source groups", 0.0)
     t = time.perf_counter()
     groups = luminaire_groups(scene)
     gather = sol.gather()
-    names = list(groups)
+    names = (["sky", "sun"] if sky is not None else []) + list(groups)
+    leaf_day = None
     if len(names) == 1:  # the one group's E0 is the forest's own samples
         e0 = np.where(f.first_child < 0, element_direct_lx(f), 0.0)[:, None]
     else:
-        e0 = columns([leaf_direct_lx(sol, groups[g], tracer, offset) for g in names], f.n)
+        lum = [leaf_direct_lx(sol, groups[g], tracer, offset) for g in groups]
+        if sky is not None:
+            leaf_day = leaf_daylight(sol, e0_at)
+            lum = [leaf_day["sky"], leaf_day["sun"], *lum]
+        e0 = columns(lum, f.n)
     parts = [push_pull(f, gather, e0[:, k], settings.tolerance) for k in range(len(names))]
     b_groups = columns([p.exitance_lm_m2 for p in parts], f.n)
     ind_groups = columns([p.indirect_lx for p in parts], f.n)
@@ -229,26 +271,18 @@ def simulate_adaptive_parts(
     t = time.perf_counter()
     layouts = sensor_layouts(scene)
     pts, nrm, rows = stacked_sensors(layouts)
-    e_point = columns([direct_at_points_lx(groups[g], pts, nrm, tracer, offset) for g in names], len(pts))
+    point_lum = [direct_at_points_lx(groups[g], pts, nrm, tracer, offset) for g in groups]
+    day_s = None
+    if sky is not None:  # as the uniform pipeline's sensors (engine.sources.daylight)
+        day_s = SkyPaths(sky, settings.sensor_rays, settings.seed + 1).receivers(ds, pts, nrm)
+        point_lum = [day_s.sky_part_lx, day_s.sun_part_lx, *point_lum]
+    e_point = columns(point_lum, len(pts))
     link_tol = sol.oracle["direct_tolerance_lx"] * SENSOR_SHARE
     ind_point, sensor_links = gathered_indirect_lx(
         f, b_groups, pts, nrm, tracer, offset, link_tol, sol.clusters
     )
     per_group = e_point + ind_point
-    total = per_group.sum(axis=1)
-    results = [
-        SensorResult(
-            lay.name,
-            lay.points_m,
-            lay.normals,
-            total[rows[lay.name]],
-            np.zeros(len(lay.points_m)),
-            None,
-            lay.grid,
-            luminaire_groups_lx={g: per_group[rows[lay.name], k] for k, g in enumerate(names)},
-        )
-        for lay in layouts
-    ]
+    results = sensor_sets(layouts, rows, names, per_group, ind_point, day_s, sky)
     times["sensors_s"] = time.perf_counter() - t
 
     report("energy", 0.0)
@@ -262,34 +296,28 @@ def simulate_adaptive_parts(
     transport = root_transport(coarse, tracer, settings)
     leaf_root = f.root_patch[el]
     rho = f.reflectance[el]
-    components = []
-    flux = escaped = back = 0.0
-
-    seed = settings.seed
-    for k, g in enumerate(names):
-        lost = np.zeros(3)
-        for src in groups[g]:
-            esc, bk = source_loss_lm(src, coarse, tracer, SOURCE_LOSS_RAYS, seed)
-            seed += 1
-            lost += (src.flux_lm, esc, bk)
-        flux, escaped, back = flux + lost[0], escaped + lost[1], back + lost[2]
-        components.append(
-            Component(
-                g,
-                "luminaires",
-                direct_patch[:, k],
-                e_point[:, k],
-                np.zeros(patches.n_patches),
-                *map(float, lost),
-            )
-        )
-    direct = DirectLight(tuple(components), None, float(flux), float(escaped), float(back))
+    tau = tau_coarse[leaf_root]
+    n_day = 2 if sky is not None else 0
+    components, lost = luminaire_components(
+        groups,
+        coarse,
+        tracer,
+        settings.seed,
+        direct_patch[:, n_day:],
+        e_point[:, n_day:],
+        patches.area_m2 * tau,
+    )
+    daylight = None
+    if sky is not None:
+        daylight = leaf_daylight_light(ds, sky, settings, leaf_day, el, leaf_root, day_s, patches.n_patches)
+        components = [*daylight_components(daylight, patches.n_patches), *components]
+    direct = DirectLight(tuple(components), daylight, *lost)
     energy = energy_balance(
         patches,
         LeafTransport(transport.escape_fraction[leaf_root], transport.backface_fraction[leaf_root]),
         direct,
         rho,
-        np.zeros(patches.n_patches),
+        tau,
         b,
         h,
     )
@@ -310,6 +338,135 @@ def simulate_adaptive_parts(
         "form_factor_rays": int(transport.rays),
     }
     return AdaptiveParts(patches, b, h, direct, results, energy, solve, counts, times, mesh_entry(sol), sol)
+
+
+def leaf_daylight(solution: HierarchicalSolution, e0_at: DaylightE0) -> dict:
+    """Daylight at the leaves' 2 × 2 midpoint samples, averaged per leaf (as
+    ``element_direct_lx``), each (e,) and 0 off the leaves: "sky" and "sun" [lx] (each with
+    the ground it lights, the source groups) and "not_via" [lx] (what did not come through
+    an opening). The points are those the mesh was sampled at, and ``daylight_at_points``
+    is deterministic, so sky + sun + luminaires is the forest's own E₀."""
+    f, leaves = solution.forest, solution.leaves
+    pts = f.points_m(leaves, MIDPOINTS).reshape(-1, 3)
+    nrm = np.repeat(f.normal[leaves], len(MIDPOINTS), axis=0)
+    day = e0_at.parts(pts, nrm)
+    out = {}
+    for key, value in (
+        ("sky", day.sky_part_lx),
+        ("sun", day.sun_part_lx),
+        ("not_via", day.not_via_openings_lx),
+    ):
+        out[key] = np.zeros(f.n)
+        out[key][leaves] = value.reshape(len(leaves), -1).mean(axis=1)
+    return out
+
+
+def leaf_daylight_light(ds, sky, settings, leaf_day: dict, el, leaf_root, day_s, n: int):
+    """The run's ``engine.sources.daylight.Daylight`` on the n leaf patches (``el``: each
+    patch's leaf element, ``leaf_root``: its root patch): direct daylight per group, the
+    part not through an opening, the sensors' daylight ``day_s``, and the flux entering
+    each opening measured at the openings (``opening_inflow_lm``, the uniform run's
+    independent estimate) [lm]; a glazed patch's transmitted exitance is its root cell's."""
+    from ..daylight import opening_inflow_lm, per_opening_lm
+    from ..sources.daylight import Daylight
+
+    cell_flux = opening_inflow_lm(ds, sky, settings.seed + 2)
+    transmitted = np.zeros(n)
+    cell = ds.patch_cell[leaf_root]
+    glazed = np.flatnonzero(cell >= 0)
+    transmitted[glazed] = cell_flux[cell[glazed]] / ds.cell_area_m2[cell[glazed]]
+    return Daylight(
+        sky,
+        leaf_day["sky"][el],
+        leaf_day["sun"][el],
+        leaf_day["not_via"][el],
+        day_s,
+        per_opening_lm(ds, cell_flux),
+        transmitted,
+    )
+
+
+def daylight_components(day, n: int) -> list:
+    """The "sky" and "sun" source groups (``engine.sources.groups.Component``) of a
+    daylight run on n patches."""
+    from ..sources.groups import Component
+
+    zero = np.zeros(n)
+    return [
+        Component("sky", "sky", day.sky_patches_lx, day.sensors.sky_part_lx, zero),
+        Component("sun", "sun", day.sun_patches_lx, day.sensors.sun_part_lx, zero),
+    ]
+
+
+def luminaire_components(groups: dict, coarse, tracer, seed: int, e_patch, e_point, area_tau_m2):
+    """Per luminaire group a ``Component`` (E₀ on the n patches ``e_patch`` (n, g) and at
+    the sensors ``e_point`` (k, g) [lx]), and the totals (flux, escaped, back-face) [lm].
+
+    Luminaire rays stop at glazing (``tracer``, as the links do): what a pane transmits
+    of the direct light on it, τ_n A E₀ (``area_tau_m2`` (n,) [m²]), leaves the room, so
+    it is the group's through-glazing flux and is added to its escaped flux."""
+    from ..direct import source_loss_lm
+    from ..sources.groups import SOURCE_LOSS_RAYS, Component
+
+    components = []
+    total = np.zeros(3)
+    for k, g in enumerate(groups):
+        lost = np.zeros(3)
+        for src in groups[g]:
+            esc, bk = source_loss_lm(src, coarse, tracer, SOURCE_LOSS_RAYS, seed)
+            seed += 1
+            lost += (src.flux_lm, esc, bk)
+        through = area_tau_m2 * e_patch[:, k]
+        lost[1] += through.sum()
+        total += lost
+        components.append(
+            Component(g, "luminaires", e_patch[:, k], e_point[:, k], through, *map(float, lost))
+        )
+    return components, tuple(float(x) for x in total)
+
+
+def sensor_sets(layouts, rows, names, per_group, indirect, day_s, sky) -> list:
+    """``engine.pipeline.SensorResult`` per layout from the per-group illuminance
+    (k, groups) [lx] (direct + ``indirect`` gathered from the leaves); with a sky, the
+    daylight illuminance and, under an overcast or uniform sky, the daylight factor and
+    its components as the uniform pipeline defines them (``engine.pipeline.sensor_results``:
+    sky component from the vault alone, externally reflected from the ground, internally
+    reflected from the leaves; reflected light does not cross glazing here)."""
+    from ..pipeline import DAYLIGHT_FACTOR_SKIES, SensorResult
+
+    total = per_group.sum(axis=1)
+    n_day = 2 if sky is not None else 0
+    noise = day_s.noise_lx if day_s is not None else np.zeros(len(total))
+    df = sc = erc = irc = daylight_lx = None
+    if sky is not None:
+        daylight_lx = per_group[:, 0] + per_group[:, 1]
+        if sky.kind in DAYLIGHT_FACTOR_SKIES:
+            e_h = sky.horizontal_illuminance_lx
+            sc = 100.0 * day_s.sky_lx / e_h
+            erc = 100.0 * day_s.ground_lx / e_h
+            irc = 100.0 * indirect[:, 0] / e_h
+            df = 100.0 * per_group[:, 0] / e_h
+
+    def cut(x, sl):
+        return None if x is None else x[sl]
+
+    return [
+        SensorResult(
+            lay.name,
+            lay.points_m,
+            lay.normals,
+            total[rows[lay.name]],
+            noise[rows[lay.name]],
+            cut(df, rows[lay.name]),
+            lay.grid,
+            cut(sc, rows[lay.name]),
+            externally_reflected_component_pct=cut(erc, rows[lay.name]),
+            internally_reflected_component_pct=cut(irc, rows[lay.name]),
+            daylight_lx=cut(daylight_lx, rows[lay.name]),
+            luminaire_groups_lx={g: per_group[rows[lay.name], k] for k, g in enumerate(names) if k >= n_day},
+        )
+        for lay in layouts
+    ]
 
 
 def root_transport(coarse: PatchSet, tracer: RayTracer, settings: ResolvedSettings):
