@@ -27,7 +27,10 @@ from ..daylight import DaylightDirect, DaylightScene, open_sky_lx, sun_lx, throu
 from ..sky import SkyDistribution
 
 CELL_POINTS = 3
-"""Midpoints per side of each convex piece of an opening cell (``through_openings_lx``)."""
+"""Midpoints per side of each convex piece of an opening cell (``through_openings_lx``) for
+the elements' E₀ (cells of the root patch size)."""
+SENSOR_CELL_POINTS = 3
+"""The same at sensors (cells of ``engine.daylight.OPENING_CELL_MIN_M``)."""
 OPEN_SKY_RAYS = 256
 """Open-sky directions per point (``open_sky_lx``), shared by every point."""
 

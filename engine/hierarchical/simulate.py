@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..daylight import daylight_scene
+from ..daylight import OPENING_CELL_MIN_M, daylight_scene
 from ..errors import SceneError
 from ..formfactors import hemisphere_form_factors
 from ..geometry import plane_frame
@@ -38,8 +38,7 @@ from ..rays import RayTracer, ray_offset_m
 from ..scene import ResolvedSettings, Scene
 from ..sensors import sensor_layouts, stacked_sensors
 from ..sky import prepare_sky
-from ..sources.daylight import SkyPaths
-from .daylight import DaylightE0
+from .daylight import SENSOR_CELL_POINTS, DaylightE0, daylight_at_points
 from .direct import direct_at_points_lx, element_direct_lx, scene_sources
 from .elements import MIDPOINTS
 from .method import HierarchicalSolution, HierarchySettings, hierarchical_radiosity
@@ -237,7 +236,10 @@ def simulate_adaptive_parts(
     offset = ray_offset_m(coarse.diagonal_m)
     _, tau_coarse = material_arrays(scene, coarse)
     sky = prepare_sky(scene.sky, scene.north_deg) if scene.sky is not None else None
-    ds = daylight_scene(scene, coarse, tau_coarse, settings.patch_size_m, tracer) if sky is not None else None
+    ds = ds_sensors = None
+    if sky is not None:  # elements: cells of the roots; sensors: the finest cells (module doc)
+        ds = daylight_scene(scene, coarse, tau_coarse, settings.patch_size_m, tracer)
+        ds_sensors = daylight_scene(scene, coarse, tau_coarse, OPENING_CELL_MIN_M, tracer)
     e0_at = None if sky is None else DaylightE0(ds, sky, scene_sources(scene), tracer, offset, settings.seed)
     try:
         sol = hierarchical_radiosity(
@@ -273,8 +275,8 @@ def simulate_adaptive_parts(
     pts, nrm, rows = stacked_sensors(layouts)
     point_lum = [direct_at_points_lx(groups[g], pts, nrm, tracer, offset) for g in groups]
     day_s = None
-    if sky is not None:  # as the uniform pipeline's sensors (engine.sources.daylight)
-        day_s = SkyPaths(sky, settings.sensor_rays, settings.seed + 1).receivers(ds, pts, nrm)
+    if sky is not None:
+        day_s = daylight_at_points(ds_sensors, sky, pts, nrm, settings.seed + 1, SENSOR_CELL_POINTS)
         point_lum = [day_s.sky_part_lx, day_s.sun_part_lx, *point_lum]
     e_point = columns(point_lum, len(pts))
     link_tol = sol.oracle["direct_tolerance_lx"] * SENSOR_SHARE
