@@ -699,8 +699,9 @@ class Settings(_Model):
         default="uniform",
         description="'uniform': patches of settings.patch_size_m; 'adaptive': coarse-to-fine "
         "(hierarchical radiosity): patches of patch_size_m subdivided where direct light varies "
-        "and where links carry much light, results on the leaf elements (luminaires only: no "
-        "sky, glazing, holes, colour, observers or annual runs). docs/methods.md.",
+        "and where links carry much light, results on the leaf elements (luminaires, sky and sun "
+        "through one-sided glazing and holes; no glazing in two-sided surfaces or surfaces beyond "
+        "a pane, colour, observers or annual runs). docs/methods.md.",
     )
     mesh_levels: int = Field(
         default=3,
@@ -1027,8 +1028,8 @@ class Scene(_Model):
 
     @model_validator(mode="after")
     def _adaptive_mesh(self) -> Scene:
-        """``settings.mesh = "adaptive"`` models luminaires and opaque surfaces only
-        (engine.hierarchical.simulate.adaptive_refusal says what it refuses)."""
+        """``settings.mesh = "adaptive"`` refuses what it does not model
+        (engine.hierarchical.simulate.adaptive_refusal says what)."""
         if self.settings.mesh == "adaptive":
             from .hierarchical.simulate import adaptive_refusal
 

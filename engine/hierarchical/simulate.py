@@ -6,20 +6,36 @@ result document), with the results on the leaf elements.
   ``settings.patch_size_m``, leaves down to ``patch_size_m / 2**settings.mesh_levels``,
   both oracles' tolerances ``settings.mesh_tolerance`` × the scene's mean direct
   illuminance (``LINK_SHARE`` of it for links, ``SENSOR_SHARE`` for sensor links).
-- **Luminaire groups**: each group's E₀ on the leaves, solved by push–pull on the final
-  links (the system is linear in its sources, as in the uniform pipeline).
-- **Sensors**: E₀ at each sensor point (``engine.direct``, as the uniform pipeline's
-  sensors) plus the indirect gathered from the elements' exitance (``sensors``); the
-  answer is deterministic (no Monte Carlo noise: ``noise_lx`` is 0).
+- **Source groups**: with a sky, "sky" (the vault and the ground it lights) and "sun"
+  (the sun and the ground it lights), then each luminaire group; each group's E₀ on the
+  leaves, solved by push–pull on the final links (the system is linear in its sources,
+  as in the uniform pipeline).
+- **Daylight** (``daylight``): E₀ at the elements' sample points from the sky and the sun
+  through glazing and holes by the uniform pipeline's functions in their deterministic
+  forms (cells of the root patch size), so the direct-light oracle refines along window
+  edges and sun-patch edges, not along noise. Glazing elements reflect ρ and absorb the
+  rest as far as the links go (what they transmit leaves the room: the energy balance
+  counts τ_n of the light on them as escaping); holes are no elements (rays and links
+  pass them).
+- **Sensors**: E₀ at each sensor point (``engine.direct``; daylight by the same
+  deterministic functions on 0.25 m opening cells, ``engine.daylight.OPENING_CELL_MIN_M``)
+  plus the indirect gathered from the elements' exitance (``sensors``); the answer has no
+  Monte Carlo noise (``noise_lx`` is the open-sky estimate's, 0 indoors). Under an
+  overcast or uniform sky, the daylight factor and its split as the uniform pipeline's.
 - **Energy**: ``engine.energy.energy_balance`` on the leaf patches, with each leaf's
   escape and black-back-face fractions from hemisphere rays on its root patch (an
-  estimate independent of the links), so the balance checks the links' transport.
+  estimate independent of the links), so the balance checks the links' transport; with
+  daylight, the flux entering through the openings is measured at the openings
+  (``engine.daylight.opening_inflow_lm``), independently of the leaves' E₀.
 - **Pictures**: the leaf ``PatchSet`` (``patchset``) is the solution's ``patches``: the
-  views, maps, ``room.vtp`` and ``room.glb`` draw the leaves.
+  views, maps, ``room.vtp`` and ``room.glb`` draw the leaves (a glazed leaf shows the
+  daylight its root's opening cell lets in).
 
-Not supported (``check_adaptive`` refuses them, naming ``settings.mesh``): daylight (a
-sky), glazing or holes, colour, observers, an annual run, form-factor methods other than
-the default, and surfaces whose patches are not parallelograms.
+Not supported (``check_adaptive`` refuses them, naming ``settings.mesh``): glazing in a
+two-sided surface and surfaces beyond a pane (the links stop at glazing, so light
+reflected through a pane would be lost), colour, observers, the en17037 block, an annual
+run, form-factor methods other than the default, and surfaces whose patches are not
+parallelograms (docs/methods.md, "The adaptive mesh in daylight").
 """
 
 from __future__ import annotations
@@ -104,11 +120,11 @@ def glazing_refusal(scene: Scene) -> str | None:
             glazed.append(s.vertices)
         if glazed and s.two_sided:
             return f"glazing on a two-sided surface (surface {s.name!r})"
-        panes += [(s.name, np.asarray(v, dtype=float)) for v in glazed]
-    for name, v in panes:
-        n = plane_frame(v).normal  # faces into the room, as the surface does
+        if glazed:  # an aperture faces the way its surface does (into the room)
+            panes.append((s.name, plane_frame(np.asarray(s.vertices, dtype=float))))
+    for name, frame in panes:
         for s in scene.surfaces:
-            depth = (np.asarray(s.vertices, dtype=float) - v[0]) @ n
+            depth = (np.asarray(s.vertices, dtype=float) - frame.origin_m) @ frame.normal
             if s.material not in transmits and depth.min() < -BEYOND_GLAZING_M:
                 return (
                     f"surfaces outside glazing (surface {s.name!r} lies beyond the pane on "

@@ -16,8 +16,8 @@ from tests.service.conftest import AUTH_A, REAL, make_settings
 PROBLEM = "application/problem+json"
 
 
-def with_sky(doc):
-    return {**doc, "sky": {"type": "cie_overcast", "horizontal_illuminance_lx": 10000}}
+def with_observer(doc):
+    return {**doc, "observers": [{"name": "eye", "position": [1, 1, 1.2], "direction": [1, 0, 0]}]}
 
 
 def test_cli_simulates_an_adaptive_scene_and_draws_its_mesh(tmp_path):
@@ -32,13 +32,13 @@ def test_cli_simulates_an_adaptive_scene_and_draws_its_mesh(tmp_path):
     assert (out / "mesh.png").exists() and (out / "mesh.vtp").exists() and (out / "room.glb").exists()
 
 
-def test_cli_refuses_adaptive_with_a_sky_in_one_line(tmp_path, capsys):
+def test_cli_refuses_adaptive_with_an_observer_in_one_line(tmp_path, capsys):
     scene = tmp_path / "bad.json"
-    scene.write_text(json.dumps(with_sky(desk_document(mesh="adaptive"))))
+    scene.write_text(json.dumps(with_observer(desk_document(mesh="adaptive"))))
     for cmd in (["validate", str(scene)], ["simulate", str(scene), "--out", str(tmp_path / "o")]):
         assert main(cmd) == 2
         err = capsys.readouterr().err
-        assert "settings.mesh" in err and "daylight" in err and err.count("\n") == 1
+        assert "settings.mesh" in err and "observers" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
 
 
@@ -67,10 +67,10 @@ def test_service_bounds_the_adaptive_mesh_by_its_patch_limit(real_client):
 
 
 @pytest.mark.parametrize(("path", "prefix"), [("/v1/simulations", ""), ("/v1/jobs", "scene.")])
-def test_service_refuses_adaptive_with_a_sky_with_422(real_client, path, prefix):
-    scene = with_sky(desk_document(mesh="adaptive"))
+def test_service_refuses_adaptive_with_an_observer_with_422(real_client, path, prefix):
+    scene = with_observer(desk_document(mesh="adaptive"))
     body = scene if path == "/v1/simulations" else {"scene": scene}
     r = real_client.post(path, json=body, headers=AUTH_A)
     assert r.status_code == 422, r.text[:500]
     assert r.headers["content-type"] == PROBLEM
-    assert prefix + "settings.mesh" in r.text and "daylight" in r.text, r.text
+    assert prefix + "settings.mesh" in r.text and "observers" in r.text, r.text

@@ -83,9 +83,7 @@ def test_e0_through_a_roof_light_is_the_analytic_value_without_noise():
     surfaces = box_surfaces(4.0, 4.0, c)
     ceiling = next(s for s in surfaces if s["name"] == "ceiling")
     x0, y0 = 1.0, 1.5
-    ceiling["holes"] = [
-        {"vertices": [[x0, y0, c], [x0, y0 + b, c], [x0 + a, y0 + b, c], [x0 + a, y0, c]]}
-    ]
+    ceiling["holes"] = [{"vertices": [[x0, y0, c], [x0, y0 + b, c], [x0 + a, y0 + b, c], [x0 + a, y0, c]]}]
     doc = {
         "name": "roof light",
         "materials": {"wall": {"reflectance": 0.5}},
@@ -213,7 +211,8 @@ def test_clear_sky_mesh_follows_the_sun_patch_edge(clear):
     assert edge.sum() > 20 and inside.sum() > 0 and away.sum() > 0
     level = f.level[floor]
     deepest = a.settings.mesh_levels
-    # observed: every edge leaf at level 3 (12.5 cm); inside the patch mean level 0.3
+    # observed: all 96 edge leaves at level 3 (0.016 m²); inside the patch (14 leaves)
+    # level 1 (0.25 m²); away (26) mean level 0.3 (0.77 m²)
     assert (level[edge] == deepest).mean() > 0.9
     assert level[inside].mean() < deepest - 1.5
     assert level[away].mean() < deepest - 1.5
@@ -284,3 +283,29 @@ def test_cli_runs_an_adaptive_daylight_scene(tmp_path):
     for name in ("mesh.png", "mesh.vtp", "room.vtp", "room.glb"):
         assert (out / name).exists(), name
     assert any(p.name.startswith("view-") for p in out.iterdir())
+
+
+def test_luminaires_with_a_window_close_the_balance():
+    # No sky: the desk room's panel with a one-sided window. The window reflects ρ and
+    # passes τ_n of the light on it out of the room: direct (the panel's light on the
+    # pane) and reflected, both counted as escaping; the balance closes as without it
+    # (observed 0.25 %; 118 lm escape, 82 lm of it the panel's direct light).
+    from .test_adaptive_pipeline import desk_document
+
+    doc = desk_document(mesh="adaptive")
+    doc["materials"]["glass"] = {"reflectance": 0.08, "transmittance": 0.7}
+    south = next(s for s in doc["surfaces"] if s["name"] == "south wall")
+    south["apertures"] = [
+        {"name": "window", "material": "glass", "vertices": [[1, 0, 1], [1, 0, 2], [2, 0, 2], [2, 0, 1]]}
+    ]  # wound as the wall, facing into the room
+    sol = simulate(load_scene(doc))
+    e = sol.energy
+    assert e.emitted_lm == pytest.approx(3000.0)
+    assert abs(e.balance_error) < 1e-2
+    lum = sol.direct.components[0]
+    window = np.array([el.name == "window" for el in sol.patches.elements])[sol.patches.element]
+    # what the pane passes of the panel's direct light: τ_n A E₀ on its patches
+    np.testing.assert_allclose(
+        lum.through_glazing_lm[window], 0.7 * (sol.patches.area_m2 * lum.patches_lx)[window]
+    )
+    assert e.escaped_lm > lum.through_glazing_lm.sum() > 0

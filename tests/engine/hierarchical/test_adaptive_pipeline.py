@@ -169,12 +169,11 @@ def test_adaptive_pictures_draw_the_leaves(adaptive, tmp_path):
 @pytest.mark.parametrize(
     ("change", "words"),
     [
-        ({"sky": {"type": "cie_overcast", "horizontal_illuminance_lx": 10000}}, "daylight"),
         ({"materials": {"floor": {"reflectance_rgb": [0.4, 0.2, 0.1]}}}, "colour"),
         ({"settings": {"mesh": "adaptive", "form_factors": "exact"}}, "form_factors"),
         ({"observers": [{"name": "eye", "position": [1, 1, 1.2], "direction": [1, 0, 0]}]}, "observers"),
     ],
-    ids=["sky", "colour", "form_factors", "observers"],
+    ids=["colour", "form_factors", "observers"],
 )
 def test_adaptive_refuses_what_it_does_not_model(change, words):
     doc = desk_document(mesh="adaptive")
@@ -185,10 +184,13 @@ def test_adaptive_refuses_what_it_does_not_model(change, words):
     assert err.value.path == ("settings", "mesh")
 
 
-def test_adaptive_refuses_glazing():
+def test_adaptive_refuses_glazing_in_a_two_sided_surface():
+    # links stop at glazing: a pane lit from both sides (a partition) is refused
+    # (daylight and one-sided windows: test_adaptive_daylight.py)
     doc = desk_document(mesh="adaptive")
     doc["materials"]["glass"] = {"reflectance": 0.08, "transmittance": 0.7}
     south = next(s for s in doc["surfaces"] if s["name"] == "south wall")
+    south["two_sided"] = True
     south["apertures"] = [
         {"name": "window", "material": "glass", "vertices": [[1, 0, 1], [2, 0, 1], [2, 0, 2], [1, 0, 2]]}
     ]
