@@ -272,12 +272,13 @@ def simulate_adaptive_parts(
     gather = sol.gather()
     names = (["sky", "sun"] if sky is not None else []) + list(groups)
     leaf_day = None
+    lp = leaf_patch_set(f, sol.leaves, coarse)
     if len(names) == 1:  # the one group's E0 is the forest's own samples
         e0 = np.where(f.first_child < 0, element_direct_lx(f), 0.0)[:, None]
     else:
         lum = [leaf_direct_lx(sol, groups[g], tracer, offset) for g in groups]
         if sky is not None:
-            leaf_day = leaf_daylight(sol, e0_at)
+            leaf_day = leaf_daylight(sol, e0_at, lp)
             lum = [leaf_day["sky"], leaf_day["sun"], *lum]
         e0 = columns(lum, f.n)
     parts = [push_pull(f, gather, e0[:, k], settings.tolerance) for k in range(len(names))]
@@ -305,7 +306,6 @@ def simulate_adaptive_parts(
 
     report("energy", 0.0)
     t = time.perf_counter()
-    lp = leaf_patch_set(f, sol.leaves, coarse)
     el = lp.source_element
     patches = lp.patches
     b = b_groups.sum(axis=1)[el]
@@ -358,24 +358,38 @@ def simulate_adaptive_parts(
     return AdaptiveParts(patches, b, h, direct, results, energy, solve, counts, times, mesh_entry(sol), sol)
 
 
-def leaf_daylight(solution: HierarchicalSolution, e0_at: DaylightE0) -> dict:
-    """Daylight at the leaves' 2 × 2 midpoint samples, averaged per leaf (as
-    ``element_direct_lx``), each (e,) and 0 off the leaves: "sky" and "sun" [lx] (each with
-    the ground it lights, the source groups) and "not_via" [lx] (what did not come through
-    an opening). The points are those the mesh was sampled at, and ``daylight_at_points``
-    is deterministic, so sky + sun + luminaires is the forest's own E₀."""
+def leaf_daylight(solution: HierarchicalSolution, e0_at: DaylightE0, lp) -> dict:
+    """Daylight on every leaf, each (e,) and 0 off the leaves: "sky" and "sun" [lx] (each
+    with the ground it lights, the source groups) and "not_via" [lx] (what did not come
+    through an opening).
+
+    The sky and the ground: the mean of each leaf's 2 × 2 midpoint samples (as
+    ``element_direct_lx``; the points the mesh was sampled at). The sun: its sunlit
+    fraction integrated over the leaf (``engine.daylight.patch_sun_lx`` on the leaf
+    patches ``lp``, area-weighted per leaf): four point samples would put a sun-patch edge
+    that runs along a row of leaves on the same side of every one of them."""
+    from ..daylight import patch_sun_lx
+
     f, leaves = solution.forest, solution.leaves
     pts = f.points_m(leaves, MIDPOINTS).reshape(-1, 3)
     nrm = np.repeat(f.normal[leaves], len(MIDPOINTS), axis=0)
     day = e0_at.parts(pts, nrm)
+    sun_points = day.sun_lx - day.sun_via_lx
+    sun, sun_via = patch_sun_lx(e0_at.ds, e0_at.sky, lp.patches)
+    a = lp.patches.area_m2
+    area = np.bincount(lp.leaf, weights=a, minlength=len(leaves))
+
+    def per_leaf(x):
+        return np.bincount(lp.leaf, weights=a * x, minlength=len(leaves)) / area
+
     out = {}
-    for key, value in (
-        ("sky", day.sky_part_lx),
-        ("sun", day.sun_part_lx),
-        ("not_via", day.not_via_openings_lx),
+    for key, value, integrated in (
+        ("sky", day.sky_part_lx, 0.0),
+        ("sun", day.sun_part_lx - day.sun_lx, per_leaf(sun)),
+        ("not_via", day.not_via_openings_lx - sun_points, per_leaf(sun - sun_via)),
     ):
         out[key] = np.zeros(f.n)
-        out[key][leaves] = value.reshape(len(leaves), -1).mean(axis=1)
+        out[key][leaves] = value.reshape(len(leaves), -1).mean(axis=1) + integrated
     return out
 
 

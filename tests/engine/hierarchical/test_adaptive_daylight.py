@@ -166,8 +166,8 @@ def test_overcast_mesh_is_finer_near_the_window(overcast):
 
 
 def test_clear_sky_sensors_agree_with_the_converged_uniform_run(clear):
-    # Observed (worst / rms over the mean): df grid 1.3 % / 0.22 %, desk centres 0.95 %;
-    # tolerances as under the overcast sky.
+    # Observed (worst / rms over the mean): df grid 1.4 % / 0.28 %, desk centres 1.2 %
+    # (indirect low, as under the overcast sky); tolerances as there.
     a, ref = clear
     for s, r, worst in zip(a.sensors, ref.sensors, (0.05, 0.02), strict=True):
         e = relative_errors(s.illuminance_lx, r.illuminance_lx)
@@ -220,18 +220,18 @@ def test_clear_sky_mesh_follows_the_sun_patch_edge(clear):
     assert f.area_m2[floor[edge]].mean() < f.area_m2[floor[inside]].mean() / 8
 
 
-@pytest.mark.parametrize(("which", "tol"), [("overcast", 0.01), ("clear", 0.02)])
-def test_daylight_energy_balance_closes(which, tol, request):
+@pytest.mark.parametrize("which", ["overcast", "clear"])
+def test_daylight_energy_balance_closes(which, request):
     # Light in: the flux entering through the window, measured at the window (the
     # uniform run's independent ray estimate, engine.daylight.opening_inflow_lm); out:
     # absorbed on the leaves, and escaped (reflected light the glazing transmits, τ_n of
-    # what reaches it). Observed 0.57 % (overcast), −1.2 % (clear: the leaves' sun, at
-    # their 4 midpoints, is 0.7 % above the inflow at the window; the uniform standard
-    # run: −0.74 %, its 'high' reference −0.07 %).
+    # what reaches it). Observed 0.57 % (overcast; the links lose 0.5 % of the light) and
+    # 0.21 % (clear with sun: the leaves' sun integrated over each leaf; read at their
+    # four midpoints instead it was −1.2 %); the uniform 'standard' run: −0.20 % / −0.74 %.
     a, ref = request.getfixturevalue(which)
     e, er = a.energy, ref.energy
     assert e.emitted_lm == pytest.approx(er.emitted_lm, rel=5e-3)  # the same light enters
-    assert abs(e.balance_error) < tol
+    assert abs(e.balance_error) < 1e-2
     assert e.escaped_lm == pytest.approx(er.escaped_lm, rel=0.15)  # observed 5.5 % low
     assert sum(e.absorbed_per_element_lm.values()) == pytest.approx(e.absorbed_lm, rel=1e-9)
     # the glazing absorbs only 1 − ρ − τ of what falls on it
