@@ -402,7 +402,7 @@ def simulate_adaptive(
     parts = simulate_adaptive_parts(scene, settings, report, (limits or ResourceLimits()).max_patches)
     doc = result_document(
         scene, settings, parts.patches, parts.sensors, parts.energy, parts.solve,
-        parts.irradiance_lx, parts.exitance_lm_m2, parts.counts, parts.times_s,
+        parts.irradiance_lx, parts.exitance_lm_m2, parts.counts, parts.times_s, parts.direct.daylight,
     )  # fmt: skip
     doc["mesh"] = parts.mesh_entry
     solution = Solution(

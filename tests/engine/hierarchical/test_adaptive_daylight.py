@@ -280,6 +280,8 @@ def test_cli_runs_an_adaptive_daylight_scene(tmp_path):
     assert abs(res["energy"]["balance_error"]) < 0.02
     grid = res["sensors"][0]
     assert min(grid["daylight_illuminance_lx"]) > 0 and max(grid["illuminance_lx"]) > 10000  # the sun
+    # the daylight section: the sky and the flux entering through the window
+    assert res["daylight"]["entering_lm"]["window"] == pytest.approx(res["energy"]["emitted_lm"], rel=1e-9)
     for name in ("mesh.png", "mesh.vtp", "room.vtp", "room.glb"):
         assert (out / name).exists(), name
     assert any(p.name.startswith("view-") for p in out.iterdir())
