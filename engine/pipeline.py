@@ -405,9 +405,12 @@ def simulate_adaptive(
         parts.irradiance_lx, parts.exitance_lm_m2, parts.counts, parts.times_s, parts.direct.daylight,
     )  # fmt: skip
     doc["mesh"] = parts.mesh_entry
+    if parts.colour is not None:
+        doc["colour"] = parts.colour
     solution = Solution(
         scene, settings, parts.patches, parts.exitance_lm_m2, parts.irradiance_lx, parts.direct.patches_lx,
         tuple(parts.sensors), parts.energy, parts.solve, doc, parts.direct, mesh=parts.hierarchy,
+        band_apparent_luminance_cd_m2=parts.band_apparent_luminance_cd_m2,
     )  # fmt: skip
     report("done", 1.0)
     return solution

@@ -700,8 +700,8 @@ class Settings(_Model):
         description="'uniform': patches of settings.patch_size_m; 'adaptive': coarse-to-fine "
         "(hierarchical radiosity): patches of patch_size_m subdivided where direct light varies "
         "and where links carry much light, results on the leaf elements (luminaires, sky and sun "
-        "through one-sided glazing and holes; no glazing in two-sided surfaces or surfaces beyond "
-        "a pane, colour, observers or annual runs). docs/methods.md.",
+        "through one-sided glazing and holes, colour; no glazing in two-sided surfaces or surfaces "
+        "beyond a pane, tinted glazing, observers or annual runs). docs/methods.md.",
     )
     mesh_levels: int = Field(
         default=3,

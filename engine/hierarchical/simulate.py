@@ -31,15 +31,21 @@ result document), with the results on the leaf elements.
   views, maps, ``room.vtp`` and ``room.glb`` draw the leaves (a glazed leaf shows the
   daylight its root's opening cell lets in).
 
+- **Colour** (``colour_bands``): the mesh and its links are built once on the photometric
+  (CIE Y) scene; the solve runs once per band r, g, b on the same links with the band's
+  reflectances and the sources scaled by their band factors, and every photometric output
+  is the bands' Y combination (engine/colour.py), as in the uniform pipeline.
+
 Not supported (``check_adaptive`` refuses them, naming ``settings.mesh``): glazing in a
 two-sided surface and surfaces beyond a pane (the links stop at glazing, so light
-reflected through a pane would be lost), colour, observers, the en17037 block, an annual
-run, form-factor methods other than the default, and surfaces whose patches are not
+reflected through a pane would be lost), tinted glazing (band transmittances that differ:
+the daylight E₀ would differ per band), observers, the en17037 block, an annual run, form-factor methods other than the default, and surfaces whose patches are not
 parallelograms (docs/methods.md, "The adaptive mesh in daylight").
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -81,15 +87,19 @@ def adaptive_refusal(scene: Scene) -> str | None:
     """Why the adaptive mesh cannot solve ``scene`` (a sentence for ``settings.mesh``), or
     None: it models luminaires, a sky with its sun, opaque surfaces, one-sided glazing and
     holes (docs/methods.md, "The adaptive mesh in daylight")."""
-    from ..colour import is_coloured
 
     def refuse(what: str) -> str:
         return f"'adaptive' does not support {what}; use settings.mesh = 'uniform'"
 
     if scene.annual is not None:
         return refuse("annual runs (the scene has an annual block)")
-    if is_coloured(scene):
-        return refuse("colour (a coloured material or light)")
+    tinted = [
+        k
+        for k, m in scene.materials.items()
+        if m.transmittance_rgb is not None and len(set(m.transmittance_rgb)) > 1
+    ]
+    if tinted:
+        return refuse(f"tinted glazing (material {tinted[0]!r}: its bands' transmittances differ)")
     if scene.observers:
         return refuse("glare observers")
     if scene.en17037 is not None:
@@ -207,6 +217,10 @@ class AdaptiveParts:
     times_s: dict
     mesh_entry: dict
     hierarchy: HierarchicalSolution
+    colour: dict | None = None
+    """The result document's ``colour`` section (coloured scenes only)."""
+    band_apparent_luminance_cd_m2: np.ndarray | None = None
+    """(3, n) apparent luminance per band r, g, b [cd/m²] (coloured scenes only)."""
 
 
 def mesh_entry(solution: HierarchicalSolution) -> dict:
@@ -238,8 +252,10 @@ def simulate_adaptive_parts(
 ) -> AdaptiveParts:
     """Solve ``scene`` on the adaptive mesh (module doc); ``max_elements`` bounds its
     leaves (``hierarchy_settings``)."""
+    from ..colour import group_factors, photometric, scale_direct
     from ..energy import energy_balance
-    from ..pipeline import material_arrays
+    from ..pipeline import material_arrays, photometric_sensors
+    from ..result import colour_entry
     from ..solve import SolveResult
     from ..sources.groups import DirectLight, luminaire_groups
 
@@ -281,9 +297,14 @@ def simulate_adaptive_parts(
             leaf_day = leaf_daylight(sol, e0_at, lp)
             lum = [leaf_day["sky"], leaf_day["sun"], *lum]
         e0 = columns(lum, f.n)
-    parts = [push_pull(f, gather, e0[:, k], settings.tolerance) for k in range(len(names))]
-    b_groups = columns([p.exitance_lm_m2 for p in parts], f.n)
-    ind_groups = columns([p.indirect_lx for p in parts], f.n)
+    bands = colour_bands(scene, coarse, f, names)
+    parts = [
+        [push_pull(fc, gather, e0[:, k] * kc[k], settings.tolerance) for k in range(len(names))]
+        for fc, kc in bands
+    ]
+    n_g = len(names)
+    b_groups = columns([p.exitance_lm_m2 for band in parts for p in band], f.n)  # (e, bands × g)
+    ind_groups = columns([p.indirect_lx for band in parts for p in band], f.n)
     times["groups_s"] = time.perf_counter() - t
 
     report("sensors", 0.0)
@@ -297,23 +318,26 @@ def simulate_adaptive_parts(
         point_lum = [day_s.sky_part_lx, day_s.sun_part_lx, *point_lum]
     e_point = columns(point_lum, len(pts))
     link_tol = sol.oracle["direct_tolerance_lx"] * SENSOR_SHARE
-    ind_point, sensor_links = gathered_indirect_lx(
-        f, b_groups, pts, nrm, tracer, offset, link_tol, sol.clusters
-    )
-    per_group = e_point + ind_point
-    results = sensor_sets(layouts, rows, names, per_group, ind_point, day_s, sky)
+    ind_point, sensor_links = np.zeros((0, b_groups.shape[1])), 0  # a scene without sensors
+    if len(pts):
+        ind_point, sensor_links = gathered_indirect_lx(
+            f, b_groups, pts, nrm, tracer, offset, link_tol, sol.clusters
+        )
+    band_results = []
+    for c, (_, kc) in enumerate(bands):
+        ind = ind_point[:, c * n_g : (c + 1) * n_g]
+        day_c = None if day_s is None else scaled_daylight(day_s, kc[0])
+        band_results.append(sensor_sets(layouts, rows, names, e_point * kc + ind, ind, day_c, sky))
+    results = band_results[0] if len(bands) == 1 else photometric_sensors(band_results)
     times["sensors_s"] = time.perf_counter() - t
 
     report("energy", 0.0)
     t = time.perf_counter()
     el = lp.source_element
     patches = lp.patches
-    b = b_groups.sum(axis=1)[el]
     direct_patch = e0[el]
-    h = direct_patch.sum(axis=1) + ind_groups.sum(axis=1)[el]
     transport = root_transport(coarse, tracer, settings)
     leaf_root = f.root_patch[el]
-    rho = f.reflectance[el]
     tau = tau_coarse[leaf_root]
     n_day = 2 if sky is not None else 0
     components, lost = luminaire_components(
@@ -329,19 +353,34 @@ def simulate_adaptive_parts(
     if sky is not None:
         daylight = leaf_daylight_light(ds, sky, settings, leaf_day, el, leaf_root, day_s, patches.n_patches)
         components = [*daylight_components(daylight, patches.n_patches), *components]
-    direct = DirectLight(tuple(components), daylight, *lost)
-    energy = energy_balance(
-        patches,
-        LeafTransport(transport.escape_fraction[leaf_root], transport.backface_fraction[leaf_root]),
-        direct,
-        rho,
-        tau,
-        b,
-        h,
-    )
+    white = DirectLight(tuple(components), daylight, *lost)
+    escape = LeafTransport(transport.escape_fraction[leaf_root], transport.backface_fraction[leaf_root])
+    band_b, band_h, band_direct, band_energy = [], [], [], []
+    for c, (fc, kc) in enumerate(bands):
+        cols = slice(c * n_g, (c + 1) * n_g)
+        band_b.append(b_groups[:, cols].sum(axis=1)[el])
+        band_h.append((direct_patch * kc).sum(axis=1) + ind_groups[:, cols].sum(axis=1)[el])
+        band_direct.append(white if len(bands) == 1 else scale_direct(white, group_factors(scene), c))
+        band_energy.append(
+            energy_balance(patches, escape, band_direct[-1], fc.reflectance[el], tau, band_b[-1], band_h[-1])
+        )
+    colour = band_apparent = None
+    if len(bands) == 1:
+        b, h, direct, energy = band_b[0], band_h[0], white, band_energy[0]
+    else:
+        b, h, direct, energy = (photometric(x) for x in (band_b, band_h, band_direct, band_energy))
+        colour = colour_entry(patches, band_b, band_h)
+        band_apparent = np.stack(
+            [
+                (bc + (d.daylight.transmitted_exitance_lm_m2 if d.daylight is not None else 0.0)) / np.pi
+                for bc, d in zip(band_b, band_direct, strict=True)
+            ]
+        )
     times["energy_s"] = time.perf_counter() - t
     times["total_s"] = time.perf_counter() - t0
-    solve = SolveResult(b, int(sum(p.sweeps for p in parts)), float(settings.tolerance), "push_pull")
+    solve = SolveResult(
+        b, int(sum(p.sweeps for band in parts for p in band)), float(settings.tolerance), "push_pull"
+    )
     counts = {
         "patches": patches.n_patches,
         "triangles": len(patches.triangles),
@@ -355,7 +394,54 @@ def simulate_adaptive_parts(
         "sensor_links": int(sensor_links),
         "form_factor_rays": int(transport.rays),
     }
-    return AdaptiveParts(patches, b, h, direct, results, energy, solve, counts, times, mesh_entry(sol), sol)
+    if len(bands) > 1:
+        counts["colour_bands"] = len(bands)
+    return AdaptiveParts(
+        patches,
+        b,
+        h,
+        direct,
+        results,
+        energy,
+        solve,
+        counts,
+        times,
+        mesh_entry(sol),
+        sol,
+        colour,
+        band_apparent,
+    )
+
+
+def colour_bands(scene: Scene, coarse: PatchSet, forest, names: list) -> list:
+    """Per colour band, (the forest with the band's reflectances, (g,) band factors k_c of
+    the source groups ``names``) (engine/colour.py: the solve runs once per band on the
+    same links, the sources scaled by k_c); one entry, the forest itself and ones, for a
+    grey scene."""
+    from ..colour import BANDS, band_scene, group_factors, is_coloured
+    from ..pipeline import material_arrays
+
+    if not is_coloured(scene):
+        return [(forest, np.ones(len(names)))]
+    factors = group_factors(scene)
+    out = []
+    for c in range(len(BANDS)):
+        rho = material_arrays(band_scene(scene, c), coarse)[0][forest.root_patch]
+        out.append((dataclasses.replace(forest, reflectance=rho), np.array([factors[n][c] for n in names])))
+    return out
+
+
+def scaled_daylight(day, k: float):
+    """``DaylightDirect`` of a sky k times as bright (a colour band's factor k_c): every
+    illuminance [lx] and the ground luminances [cd/m²] times k; the ground's paths per unit
+    ground luminance [lx per cd/m²] unchanged (so ``ground_lx`` scales by k, not k²)."""
+    per_unit = {"ground_via", "ground_open"}
+    return type(day)(
+        **{
+            f.name: getattr(day, f.name) if f.name in per_unit else k * getattr(day, f.name)
+            for f in dataclasses.fields(day)
+        }
+    )
 
 
 def leaf_daylight(solution: HierarchicalSolution, e0_at: DaylightE0, lp) -> dict:

@@ -1,8 +1,8 @@
 """settings.mesh = "adaptive" in daylight (docs/methods.md, "The adaptive mesh in
 daylight"): E₀ from the sky and the sun through openings without noise, the sidelit office
 against a converged uniform run under an overcast and a clear sky with sun, the mesh along
-the sun patch's edge and the window, the energy balance, what is still refused, and the
-CLI's files."""
+the sun patch's edge and the window, the energy balance, what is still refused, the
+CLI's files, and colour solved per band on the same links."""
 
 from __future__ import annotations
 
@@ -271,6 +271,7 @@ def test_cli_runs_an_adaptive_daylight_scene(tmp_path):
 
     doc = sidelit_office(patch_size_m=ROOT_M, sky=CLEAR, desks=1)
     doc["settings"].update(mesh="adaptive", mesh_levels=2)
+    doc["materials"]["floor"] = {"reflectance_rgb": [0.35, 0.2, 0.1]}  # a warm floor: RGB pictures
     scene = tmp_path / "s.json"
     scene.write_text(json.dumps(doc))
     out = tmp_path / "out"
@@ -278,6 +279,7 @@ def test_cli_runs_an_adaptive_daylight_scene(tmp_path):
     res = json.loads((out / "result.json").read_text())
     assert res["settings"]["mesh"] == "adaptive" and res["mesh"]["leaves_per_level"][2] > 0
     assert abs(res["energy"]["balance_error"]) < 0.02
+    assert res["colour"]["bands"] == ["r", "g", "b"]
     grid = res["sensors"][0]
     assert min(grid["daylight_illuminance_lx"]) > 0 and max(grid["illuminance_lx"]) > 10000  # the sun
     # the daylight section: the sky and the flux entering through the window
@@ -311,3 +313,71 @@ def test_luminaires_with_a_window_close_the_balance():
         lum.through_glazing_lm[window], 0.7 * (sol.patches.area_m2 * lum.patches_lx)[window]
     )
     assert e.escaped_lm > lum.through_glazing_lm.sum() > 0
+
+
+def closed_box(reflectance_rgb, mesh="adaptive"):
+    """A closed 4 × 3 × 2.5 m box, every surface of one material, lit by a 1000 lm point
+    source of colour (1.0, 0.8, 0.5) off its centre, on the adaptive mesh."""
+    return {
+        "name": "closed box",
+        "materials": {"wall": {"reflectance_rgb": reflectance_rgb}},
+        "surfaces": box_surfaces(4.0, 3.0, 2.5),
+        "luminaires": [
+            {
+                "type": "point",
+                "name": "lamp",
+                "position": [1.3, 1.1, 1.8],
+                "flux_lm": 1000.0,
+                "colour": [1.0, 0.8, 0.5],
+            }
+        ],
+        "settings": {"patch_size_m": 0.5, "mesh": mesh, "quality": "draft"},
+    }
+
+
+def test_adaptive_scene_without_sensors_runs():
+    # no sensor set: an answer on the leaves, no sensor results (and no error)
+    sol = simulate(load_scene(closed_box([0.5, 0.5, 0.5])))
+    assert sol.sensors == () and sol.energy.emitted_lm == pytest.approx(1000.0)
+
+
+def test_colour_closed_box_per_band_on_the_same_links():
+    # Closed box, uniform ρ_c (issue 13, item 5; energy conservation): the area-mean
+    # illuminance of band c is E_c = Φ k_c / (A (1 − ρ_c)), with k_c the source's band
+    # factor (colour_c / Y(colour), engine/colour.py), solved once per band on the same
+    # links. Observed +0.84 % (r, ρ 0.7: the links' form-factor error, amplified by
+    # 1 / (1 − ρ)), +0.03 % (g), −0.05 % (b); the grey box (ρ = Y(ρ_c)) +0.07 %. The red
+    # room under this warm light has 12.8 % more photometric light than its grey
+    # equivalent (multi-bounce colour), far beyond the tolerance.
+    from engine.colour import BANDS, Y_WEIGHTS, luminance_y, source_factors
+
+    rho = np.array([0.7, 0.45, 0.2])
+    sol = simulate(load_scene(closed_box(rho.tolist())))
+    p = sol.patches
+    area = {
+        e.name: a for e, a in zip(p.elements, np.bincount(p.element, p.area_m2, len(p.elements)), strict=True)
+    }
+    total = sum(area.values())
+    k = source_factors([1.0, 0.8, 0.5])
+    surfaces = sol.document["colour"]["surfaces"]
+    band_mean = np.array(
+        [sum(area[s["name"]] * s["mean_illuminance_lx"][c] for s in surfaces) / total for c in BANDS]
+    )
+    expected = 1000.0 * k / (total * (1 - rho))
+    np.testing.assert_allclose(band_mean, expected, rtol=0.02)
+    # the photometric answer is the bands' Y combination, and differs from the grey room's
+    y = float(Y_WEIGHTS @ band_mean)
+    assert (p.area_m2 @ sol.irradiance_lx) / total == pytest.approx(y, rel=1e-9)
+    grey = simulate(load_scene(closed_box([luminance_y(rho)] * 3)))
+    grey_mean = (grey.patches.area_m2 @ grey.irradiance_lx) / total
+    assert grey_mean == pytest.approx(1000.0 / (total * (1 - luminance_y(rho))), rel=0.01)
+    assert y / grey_mean - 1 > 0.08  # colour bleeding: 12.8 % more light than the grey room
+    assert abs(sol.energy.balance_error) < 1e-2
+    assert sol.band_apparent_luminance_cd_m2.shape == (3, p.n_patches)
+    with_grid = closed_box(rho.tolist())
+    with_grid["sensors"] = [
+        {"name": "floor", "type": "grid", "surface": "floor", "spacing_m": 1.0, "height_m": 0.8}
+    ]
+    s = simulate(load_scene(with_grid)).sensors[0]
+    assert s.band_illuminance_lx.shape == (3, len(s.points_m))
+    np.testing.assert_allclose(Y_WEIGHTS @ s.band_illuminance_lx, s.illuminance_lx, rtol=1e-9)

@@ -169,11 +169,11 @@ def test_adaptive_pictures_draw_the_leaves(adaptive, tmp_path):
 @pytest.mark.parametrize(
     ("change", "words"),
     [
-        ({"materials": {"floor": {"reflectance_rgb": [0.4, 0.2, 0.1]}}}, "colour"),
+        ({"materials": {"tint": {"reflectance": 0.1, "transmittance_rgb": [0.6, 0.5, 0.3]}}}, "tinted"),
         ({"settings": {"mesh": "adaptive", "form_factors": "exact"}}, "form_factors"),
         ({"observers": [{"name": "eye", "position": [1, 1, 1.2], "direction": [1, 0, 0]}]}, "observers"),
     ],
-    ids=["colour", "form_factors", "observers"],
+    ids=["tinted glazing", "form_factors", "observers"],
 )
 def test_adaptive_refuses_what_it_does_not_model(change, words):
     doc = desk_document(mesh="adaptive")
