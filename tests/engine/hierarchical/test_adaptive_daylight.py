@@ -128,21 +128,21 @@ def test_deterministic_e0_against_the_uniform_pipelines_estimator(sky, elements_
 
 def test_overcast_sensors_and_daylight_factors_agree_with_the_converged_uniform_run(overcast):
     # Observed (worst / rms over the mean): df grid 1.8 % / 0.43 %, desk centres 0.8 %
-    # (their indirect part is 1.9 % low: the links' tolerance, see the energy balance).
-    # Tolerance 5 % / 1.5 %: a few times the observed, well below the 10-20 % a patch
-    # grid too coarse for the window's gradient gives (the 1 m roots alone: 13 % rms).
+    # (their indirect part is 1.9 % low: the links' transport, see the energy balance).
+    # Tolerance 5 % / 1.5 %: a few times the observed, below what the unrefined 1 m roots
+    # give on the uniform mesh (13.7 % / 1.9 %, benchmarks/results/adaptive_daylight.md).
     a, ref = overcast
     for s, r, worst in zip(a.sensors, ref.sensors, (0.05, 0.02), strict=True):
         np.testing.assert_allclose(s.points_m, r.points_m)
         e = relative_errors(s.illuminance_lx, r.illuminance_lx)
         assert e.max() < worst and np.sqrt(np.mean(e**2)) < 0.015, s.name
-        # the daylight factor and its split: the sky component is direct light (as the
-        # uniform run's, to its noise), the internally reflected one is the leaves' light
+        # the daylight factor and its split (observed worst 1.8 % and 1.7 %): the sky
+        # component is direct light, the internally reflected one the leaves' light
         for key, tol in (("daylight_factor_pct", 0.05), ("sky_component_pct", 0.03)):
             e = relative_errors(getattr(s, key), getattr(r, key))
             assert e.max() < tol, (s.name, key)
         irc, irc_ref = s.internally_reflected_component_pct, r.internally_reflected_component_pct
-        assert abs(irc.mean() / irc_ref.mean() - 1) < 0.04, s.name  # observed 1.9 % low
+        assert abs(irc.mean() / irc_ref.mean() - 1) < 0.03, s.name  # observed 1.0 % / 1.6 % low
         np.testing.assert_allclose(
             s.sky_component_pct + s.externally_reflected_component_pct + irc,
             s.daylight_factor_pct,
@@ -155,7 +155,8 @@ def test_overcast_sensors_and_daylight_factors_agree_with_the_converged_uniform_
 
 def test_overcast_mesh_is_finer_near_the_window(overcast):
     # the window's light falls off with distance: floor leaves within 1 m of the window
-    # wall are smaller than those in the back half of the room
+    # wall are smaller than those in the back half of the room (observed 0.017 m² on
+    # average, 354 leaves, against 0.148 m², 162 leaves: 8.7 ×)
     a, _ = overcast
     f = a.mesh.forest
     leaves = a.mesh.leaves
@@ -230,9 +231,9 @@ def test_daylight_energy_balance_closes(which, request):
     # four midpoints instead it was −1.2 %); the uniform 'standard' run: −0.20 % / −0.74 %.
     a, ref = request.getfixturevalue(which)
     e, er = a.energy, ref.energy
-    assert e.emitted_lm == pytest.approx(er.emitted_lm, rel=5e-3)  # the same light enters
+    assert e.emitted_lm == pytest.approx(er.emitted_lm, rel=5e-3)  # the same light enters (0.01 %)
     assert abs(e.balance_error) < 1e-2
-    assert e.escaped_lm == pytest.approx(er.escaped_lm, rel=0.15)  # observed 5.5 % low
+    assert e.escaped_lm == pytest.approx(er.escaped_lm, rel=0.15)  # observed −5.9 % / −2.4 %
     assert sum(e.absorbed_per_element_lm.values()) == pytest.approx(e.absorbed_lm, rel=1e-9)
     # the glazing absorbs only 1 − ρ − τ of what falls on it
     assert 0 < e.absorbed_per_element_lm["window"] < 0.05 * e.absorbed_lm
