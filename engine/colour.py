@@ -131,7 +131,8 @@ def combine(objects: Sequence, weights: Sequence[float]):
     """Σ_k w_k × object_k, field by field, for the light's linear artefacts (numbers,
     arrays, dicts and tuples of them, and the dataclasses DirectLight, Component,
     Daylight, DaylightDirect, Energy). Anything else (names, a prepared sky) is taken
-    from the first object. Energy's ``balance_error`` is recomputed from the sums."""
+    from the first object. Energy's ``balance_error`` is recomputed from the sums;
+    DaylightDirect's ground paths per unit luminance are geometry (``_ground_paths``)."""
     first = objects[0]
     if isinstance(first, np.ndarray):
         return sum(w * o for w, o in zip(weights, objects, strict=True))
@@ -148,11 +149,35 @@ def combine(objects: Sequence, weights: Sequence[float]):
         values = {
             f.name: combine([getattr(o, f.name) for o in objects], weights) for f in dataclasses.fields(first)
         }
+        if isinstance(first, types[3]):  # DaylightDirect
+            values |= _ground_paths(objects, weights)
         if isinstance(first, types[-1]):  # Energy
             e = values["emitted_lm"]
             values["balance_error"] = (e - values["absorbed_lm"] - values["escaped_lm"]) / e if e > 0 else 0.0
         return type(first)(**values)
     return first
+
+
+GROUND_PATHS = ("ground_via", "ground_open")
+"""DaylightDirect's ground paths per unit ground luminance [lx per cd/m²]: geometry, not
+light, so not linear in the sources (``_ground_paths``)."""
+
+
+def _ground_paths(objects: Sequence, weights: Sequence[float]) -> dict[str, np.ndarray]:
+    """The ground paths G [lx per cd/m²] of Σ_k w_k × DaylightDirect_k.
+
+    The ground's illuminance is L_g × G (L_g = ground_sky_cd_m2 + ground_sun_cd_m2, one
+    colour for sky and sun: ``group_factors``), a product, so G cannot be summed like the
+    illuminances: the combination's G is the luminance-weighted mean Σ w_k L_k G_k / Σ w_k L_k,
+    which makes its L_g × G exactly Σ w_k L_k G_k. One object scaled by k (a band's factor
+    k_c) keeps its G: its ground light scales by k, not k². With no ground luminance the
+    weights alone are used (the ground then gives nothing either way)."""
+    lum = np.array([o.ground_sky_cd_m2 + o.ground_sun_cd_m2 for o in objects]) * np.asarray(weights, float)
+    w = lum if lum.sum() != 0 else np.asarray(weights, float)
+    w = w / w.sum() if w.sum() != 0 else np.full(len(objects), 1.0 / len(objects))
+    return {
+        name: sum(wk * getattr(o, name) for wk, o in zip(w, objects, strict=True)) for name in GROUND_PATHS
+    }
 
 
 def scale_direct(direct, factors: dict[str, np.ndarray], band: int):

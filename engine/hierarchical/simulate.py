@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..colour import combine
 from ..daylight import OPENING_CELL_MIN_M, daylight_scene
 from ..errors import SceneError
 from ..formfactors import hemisphere_form_factors
@@ -326,7 +327,7 @@ def simulate_adaptive_parts(
     band_results = []
     for c, (_, kc) in enumerate(bands):
         ind = ind_point[:, c * n_g : (c + 1) * n_g]
-        day_c = None if day_s is None else scaled_daylight(day_s, kc[0])
+        day_c = None if day_s is None else combine([day_s], [kc[0]])
         band_results.append(sensor_sets(layouts, rows, names, e_point * kc + ind, ind, day_c, sky))
     results = band_results[0] if len(bands) == 1 else photometric_sensors(band_results)
     times["sensors_s"] = time.perf_counter() - t
@@ -429,19 +430,6 @@ def colour_bands(scene: Scene, coarse: PatchSet, forest, names: list) -> list:
         rho = material_arrays(band_scene(scene, c), coarse)[0][forest.root_patch]
         out.append((dataclasses.replace(forest, reflectance=rho), np.array([factors[n][c] for n in names])))
     return out
-
-
-def scaled_daylight(day, k: float):
-    """``DaylightDirect`` of a sky k times as bright (a colour band's factor k_c): every
-    illuminance [lx] and the ground luminances [cd/m²] times k; the ground's paths per unit
-    ground luminance [lx per cd/m²] unchanged (so ``ground_lx`` scales by k, not k²)."""
-    per_unit = {"ground_via", "ground_open"}
-    return type(day)(
-        **{
-            f.name: getattr(day, f.name) if f.name in per_unit else k * getattr(day, f.name)
-            for f in dataclasses.fields(day)
-        }
-    )
 
 
 def leaf_daylight(solution: HierarchicalSolution, e0_at: DaylightE0, lp) -> dict:

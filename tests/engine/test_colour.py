@@ -101,6 +101,17 @@ def test_red_room_differs_from_its_grey_equivalent_as_multibounce_colour_says():
     assert ratio == pytest.approx(expected, rel=2e-3)
 
 
+FACING_WINDOW = {
+    "name": "facing the window",
+    "type": "points",
+    "points": [[3.0, 1.0, 1.2]],
+    "normals": [[0, -1, 0]],
+}
+"""A vertical sensor 1 m from the south window, facing it: it sees the ground below the
+horizon through the pane (the workplane grid does not, so its externally reflected
+component is 0)."""
+
+
 def _office_with_lamp(rgb: bool) -> dict:
     doc = json.loads((EXAMPLES / "sidelit_office.json").read_text())
     doc["settings"] = {"quality": "draft", "seed": 3}
@@ -154,8 +165,10 @@ def test_sky_colour_keeps_the_daylight_factor_and_tints_the_bands():
     """A sky colour is a chromaticity: normalised so that the photometric horizontal
     illuminance given stays the photometric quantity, it leaves every photometric output
     of a grey room unchanged (DF, lx: 1e-9) and scales band c by k_c exactly."""
-    grey = simulate(load_scene(_office_with_lamp(False)))
     doc = _office_with_lamp(False)
+    doc["sensors"].append(FACING_WINDOW)
+    grey = simulate(load_scene(doc))
+    doc = copy.deepcopy(doc)
     doc["sky"]["colour"] = [0.6, 0.8, 1.0]
     doc["luminaires"][0]["colour"] = [1.0, 0.8, 0.6]
     blue = simulate(load_scene(doc))
@@ -163,6 +176,12 @@ def test_sky_colour_keeps_the_daylight_factor_and_tints_the_bands():
     for s, g in zip(blue.sensors, grey.sensors, strict=True):
         np.testing.assert_allclose(s.illuminance_lx, g.illuminance_lx, rtol=1e-9)
         np.testing.assert_allclose(s.daylight_factor_pct, g.daylight_factor_pct, rtol=1e-9)
+        for part in (
+            "sky_component_pct",
+            "externally_reflected_component_pct",
+            "internally_reflected_component_pct",
+        ):
+            np.testing.assert_allclose(getattr(s, part), getattr(g, part), rtol=1e-9, err_msg=part)
         expected = k_sky[:, None] * g.daylight_lx + k_lamp[:, None] * g.luminaire_groups_lx["g"]
         np.testing.assert_allclose(s.band_illuminance_lx, expected, rtol=1e-9)
 
@@ -322,3 +341,65 @@ def test_every_solver_solves_the_bands(solver):
     np.testing.assert_allclose(
         sol.band_apparent_luminance_cd_m2, ref.band_apparent_luminance_cd_m2, rtol=5e-5
     )
+
+
+def _daylight_direct(sky_lx: float, ground_via: float, ground_cd_m2: float):
+    from engine.daylight import DaylightDirect
+
+    one = np.ones(2)
+    return DaylightDirect(
+        sky_via_lx=sky_lx * one,
+        sky_open_lx=0 * one,
+        ground_via=ground_via * one,
+        ground_open=0 * one,
+        sun_lx=0 * one,
+        sun_via_lx=0 * one,
+        noise_lx=0 * one,
+        ground_sky_cd_m2=ground_cd_m2,
+        ground_sun_cd_m2=0.0,
+    )
+
+
+def test_band_and_photometric_ground_light_is_luminance_times_paths():
+    """The ground's light at a point is L_g × G (G: paths per unit ground luminance, lx per
+    cd/m²). A band of a sky k_c times as bright has k_c × that (not k_c²: G is geometry), and
+    the photometric combination of bands whose panes differ (G_c differs) is Σ_c w_c L_c G_c,
+    computed here by hand."""
+    from engine.colour import combine
+
+    white = _daylight_direct(sky_lx=100.0, ground_via=0.02, ground_cd_m2=500.0)
+    for k in (0.5, 1.3):
+        band = combine([white], [k])
+        np.testing.assert_allclose(band.ground_lx, k * 0.02 * 500.0, rtol=1e-12)
+        np.testing.assert_allclose(band.sky_lx, k * 100.0, rtol=1e-12)
+    bands = [_daylight_direct(100.0, g, lum) for g, lum in ((0.03, 400.0), (0.02, 500.0), (0.005, 700.0))]
+    y = combine(bands, list(Y_WEIGHTS))
+    expected = 0.2126 * 0.03 * 400.0 + 0.7152 * 0.02 * 500.0 + 0.0722 * 0.005 * 700.0
+    np.testing.assert_allclose(y.ground_lx, expected, rtol=1e-12)
+    np.testing.assert_allclose(y.sky_lx, 100.0, rtol=1e-12)
+
+
+def test_coloured_sky_through_a_tinted_pane_combines_the_bands_ground_light():
+    """Sky colour k_c and a tinted window τ_c together: the photometric externally
+    reflected component is Σ_c w_c k_c ERC_c, ERC_c that of the grey scene whose window has
+    τ_c (the ground's light is L_g,c × G_c, G_c through the band's pane; the same seed gives
+    the same rays in every run)."""
+    tau = [0.8, 0.6, 0.3]
+    sky_rgb = [0.6, 0.8, 1.0]
+    doc = _office_with_lamp(False)
+    doc["luminaires"] = []
+    doc["sensors"].append(FACING_WINDOW)
+    glass = next(k for k, m in doc["materials"].items() if m.get("transmittance", 0) > 0)
+    per_band = []
+    for t in tau:
+        grey = copy.deepcopy(doc)
+        grey["materials"][glass]["transmittance"] = t
+        per_band.append(simulate(load_scene(grey)).sensors[-1].externally_reflected_component_pct)
+    doc["materials"][glass].pop("transmittance")
+    doc["materials"][glass]["transmittance_rgb"] = tau
+    doc["sky"]["colour"] = sky_rgb
+    sol = simulate(load_scene(doc))
+    k = source_factors(sky_rgb)
+    expected = sum(w * kc * e for w, kc, e in zip(Y_WEIGHTS, k, per_band, strict=True))
+    assert expected[0] > 1.0  # the ground seen through the pane: a few % of the outdoor lx
+    np.testing.assert_allclose(sol.sensors[-1].externally_reflected_component_pct, expected, rtol=1e-9)
