@@ -16,6 +16,7 @@ its patches and form factors.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import logging
@@ -38,6 +39,45 @@ def make_cache() -> Any:
     from engine.cache import GeometryCache
 
     return GeometryCache()
+
+
+MALLOC_MMAP_THRESHOLD_BYTES = 32 * 2**20
+"""glibc's mmap threshold of a worker process (the local executor's and each Dask
+worker) [bytes]: allocations below it come from the heap and are reused. A Dask nanny
+starts its worker with ``MALLOC_TRIM_THRESHOLD_=65536``
+(``distributed.nanny.pre-spawn-environ``), which also freezes glibc's dynamic mmap
+threshold at 128 KiB: every array above 128 KiB was then a fresh mapping, zero-filled
+page by page on first touch and unmapped when freed. An office item (pictures included)
+took 120,000 page faults and 0.23-0.29 s of system CPU that way, 27,000-55,000 and
+0.08-0.16 s in a plain process (glibc's threshold growing by itself), 8,000-11,000 and
+0.05-0.07 s with this one from the start (benchmarks/SCALING.md). 32 MiB is the most
+glibc's own dynamic threshold grows to on 64-bit hosts; both executors' workers set it,
+so their items cost the same."""
+MALLOC_TRIM_THRESHOLD_BYTES = 2 * MALLOC_MMAP_THRESHOLD_BYTES
+"""Free memory [bytes] the heap keeps at its top before returning it to the system (glibc
+moves it to twice the mmap threshold when it adjusts that threshold itself)."""
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+"""mallopt's parameter numbers (glibc's malloc.h)."""
+
+
+@functools.cache
+def steady_malloc() -> bool:
+    """Set this worker process's glibc allocation thresholds
+    (``MALLOC_MMAP_THRESHOLD_BYTES``, ``MALLOC_TRIM_THRESHOLD_BYTES``), once: the local
+    worker at its start, a Dask worker in its first engine task. False where the C
+    library is not glibc (its allocator is then left alone)."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(
+        mallopt(M_MMAP_THRESHOLD, MALLOC_MMAP_THRESHOLD_BYTES)
+        and mallopt(M_TRIM_THRESHOLD, MALLOC_TRIM_THRESHOLD_BYTES)
+    )
 
 
 def make_limits(limits: dict | None) -> dict:
@@ -249,6 +289,7 @@ def worker_main(conn: Any, simulate_spec: str, memory_bytes: int = 0) -> None:
             )
         )
         return
+    steady_malloc()
     cap_memory(memory_bytes)  # after the imports: the cap is for the work
     conn.send(("ready",))
     while True:

@@ -104,9 +104,13 @@ tracer, direct light), as the items of a local worker's batch do."""
 
 
 def worker_cache(cache_dir: str):
-    """The worker process's GeometryCache over the shared directory ``cache_dir``."""
+    """The worker process's GeometryCache over the shared directory ``cache_dir`` (and
+    the worker's allocator made steady first: ``steady_malloc``)."""
     from engine.cache import GeometryCache
 
+    from ..worker import steady_malloc
+
+    steady_malloc()
     if cache_dir not in _WORKER_CACHES:
         _WORKER_CACHES[cache_dir] = GeometryCache(cache_dir)
     return _WORKER_CACHES[cache_dir]
