@@ -44,17 +44,27 @@ from ..outputs import file_stem
 from .cameras import Camera, cameras_for, ceiling_elements
 from .export import write_glb, write_vtp
 from .maps import illuminance_map, save_map
-from .room import RoomFields, render_room, room_fields, room_polydata, tone_map_log_average_cd_m2
+from .room import (
+    RoomFields,
+    RoomMesh,
+    render_room,
+    room_fields,
+    room_mesh,
+    room_polydata,
+    tone_map_log_average_cd_m2,
+)
 
 __all__ = [
     "Camera",
     "RoomFields",
+    "RoomMesh",
     "cameras_for",
     "ceiling_elements",
     "illuminance_map",
     "render_room",
     "render_solution",
     "room_fields",
+    "room_mesh",
     "room_polydata",
     "slug",
 ]
@@ -102,19 +112,26 @@ def render_solution(
     cams = cameras_for(scene, patches, size_px)
     grids = [s for s in solution.sensors if s.grid is not None]
     total = len(cams) * len(styles) + len(grids) + 2
+    meshes: dict[bool, RoomMesh] = {}  # the room with / without its ceiling, formed once
+
+    def mesh(hide_ceiling: bool) -> RoomMesh:
+        if hide_ceiling not in meshes:
+            meshes[hide_ceiling] = room_mesh(patches, hide_ceiling)
+        return meshes[hide_ceiling]
+
     report("pictures", 0.0)
     for cam in cams:
         stem = f"view-{file_stem(cam.name, views_taken)}"
         for style in styles:
             path = out_dir / f"{stem}-{slug(style)}.png"
-            render_room(scene, patches, fields, cam, style, path).close()
+            render_room(scene, patches, fields, cam, style, path, mesh=mesh(cam.hide_ceiling)).close()
             written.append(path)
             report("pictures", len(written) / total)
     for sensor in grids:
         m = illuminance_map(sensor, scene, size_px=map_size_px(size_px))
         written.append(save_map(m, out_dir / f"map-{file_stem(sensor.name, maps_taken)}.png"))
         report("pictures", len(written) / total)
-    pd = room_polydata(patches, fields)
+    pd = room_polydata(patches, fields, mesh=mesh(False))
     written.append(write_vtp(pd, out_dir / "room.vtp"))
     written.append(write_glb(pd, tone_map_log_average_cd_m2(patches, fields), out_dir / "room.glb"))
     if getattr(solution, "mesh", None) is not None:  # the adaptive mesh (engine.hierarchical)

@@ -88,33 +88,57 @@ def _weld(patches, faces, face_patch, face_element, side) -> FacetMesh:
     )
 
 
-def vertex_values(mesh: FacetMesh, patch_area_m2: np.ndarray, patch_values: np.ndarray) -> np.ndarray:
+def vertex_patch_pairs(mesh: FacetMesh) -> np.ndarray:
+    """(k, 2) int64 the distinct (welded vertex, patch) pairs of the mesh's faces, sorted by
+    vertex then patch: each patch counted once per vertex in ``vertex_values``. They
+    depend on the mesh alone, so every array drawn on one mesh shares them."""
+    corners = mesh.faces.ravel().astype(np.int64)
+    patch = np.repeat(mesh.face_patch, 3).astype(np.int64)
+    span = int(patch.max()) + 1 if len(patch) else 1
+    code = np.unique(corners * span + patch)  # one sort of int64 codes, not of rows
+    return np.column_stack([code // span, code % span])
+
+
+def vertex_values(
+    mesh: FacetMesh,
+    patch_area_m2: np.ndarray,
+    patch_values: np.ndarray,
+    pairs: np.ndarray | None = None,
+) -> np.ndarray:
     """Area-weighted mean of the values of the distinct patches around each welded vertex.
 
     patch_area_m2 : (n,) float [m²]
     patch_values : (n,) float, any unit
+    pairs : (k, 2) int64 ``vertex_patch_pairs(mesh)``, when the caller has them already
     returns : (w,) float, same unit
     """
     w = len(mesh.vertices_m)
-    pairs = np.column_stack([mesh.faces.ravel(), np.repeat(mesh.face_patch, 3)])
-    pairs = np.unique(pairs, axis=0)  # each patch counted once per vertex
+    pairs = vertex_patch_pairs(mesh) if pairs is None else pairs
     area = patch_area_m2[pairs[:, 1]]
     num = np.bincount(pairs[:, 0], weights=area * patch_values[pairs[:, 1]], minlength=w)
     den = np.bincount(pairs[:, 0], weights=area, minlength=w)
     return num / np.where(den > 0, den, 1.0)
 
 
-def polydata(mesh: FacetMesh, patch_area_m2: np.ndarray, arrays: dict[str, np.ndarray]) -> pv.PolyData:
+def polydata(
+    mesh: FacetMesh,
+    patch_area_m2: np.ndarray,
+    arrays: dict[str, np.ndarray],
+    pairs: np.ndarray | None = None,
+) -> pv.PolyData:
     """A pyvista PolyData with each array per cell (the patch value) and per point (Gouraud).
 
     arrays : name -> (n,) per-patch values; both ``point_data[name]`` and ``cell_data[name]``
     are set. ``cell_data['patch']`` and ``cell_data['element']`` name each face's origin.
+    pairs : (k, 2) int64 ``vertex_patch_pairs(mesh)`` when known (else formed once here,
+    for every array).
     """
+    pairs = vertex_patch_pairs(mesh) if pairs is None else pairs
     cells = np.column_stack([np.full(len(mesh.faces), 3, np.int64), mesh.faces]).ravel()
     pd = pv.PolyData(mesh.vertices_m.astype(float), cells)
     for name, values in arrays.items():
         values = np.asarray(values, dtype=float)
-        pd.point_data[name] = vertex_values(mesh, patch_area_m2, values)
+        pd.point_data[name] = vertex_values(mesh, patch_area_m2, values, pairs)
         pd.cell_data[name] = values[mesh.face_patch]
     pd.cell_data["patch"] = mesh.face_patch
     pd.cell_data["element"] = mesh.face_element

@@ -21,7 +21,7 @@ from ..colour import source_factors
 from ..patches import PatchSet
 from ..scene import Scene
 from .cameras import Camera, ceiling_elements
-from .mesh import facet_mesh, polydata
+from .mesh import FacetMesh, facet_mesh, polydata, vertex_patch_pairs
 from .tonemap import colour_range, log_average_cd_m2, reinhard, rgb_u8, tone_rgb
 
 LUMINANCE_TITLE = "Luminance [cd/m²]"
@@ -93,11 +93,44 @@ def room_fields(solution) -> RoomFields:
     )
 
 
-def room_polydata(patches: PatchSet, fields: RoomFields, hide_ceiling: bool = False) -> pv.PolyData:
-    """The room mesh with every ``RoomFields`` array per point (area-weighted, per element
-    side) and per cell."""
+@dataclass(frozen=True)
+class RoomMesh:
+    """The drawn room of one PatchSet, before any values: its welded faces
+    (``mesh.facet_mesh``) and their (vertex, patch) pairs (``mesh.vertex_patch_pairs``).
+    It depends on the patches (and whether the ceiling is hidden) alone, so the views of
+    one solution (``render_solution``) share it.
+
+    mesh : the FacetMesh (w welded vertices, f faces)
+    pairs : (k, 2) int64 distinct (welded vertex, patch) pairs
+    hide_ceiling : whether the ceiling elements were left out
+    """
+
+    mesh: FacetMesh
+    pairs: np.ndarray
+    hide_ceiling: bool = False
+
+
+def room_mesh(patches: PatchSet, hide_ceiling: bool = False) -> RoomMesh:
+    """The ``RoomMesh`` of ``patches`` (without the ceiling for ``hide_ceiling``)."""
     exclude = ceiling_elements(patches) if hide_ceiling else frozenset()
-    return polydata(facet_mesh(patches, exclude), patches.area_m2, fields.arrays())
+    mesh = facet_mesh(patches, exclude)
+    return RoomMesh(mesh, vertex_patch_pairs(mesh), hide_ceiling)
+
+
+def room_polydata(
+    patches: PatchSet,
+    fields: RoomFields,
+    hide_ceiling: bool = False,
+    mesh: RoomMesh | None = None,
+) -> pv.PolyData:
+    """The room mesh with every ``RoomFields`` array per point (area-weighted, per element
+    side) and per cell; ``mesh``: the patches' ``room_mesh(patches, hide_ceiling)`` when
+    the caller has it (a fresh PolyData is made from it either way)."""
+    if mesh is None:
+        mesh = room_mesh(patches, hide_ceiling)
+    elif mesh.hide_ceiling != hide_ceiling:
+        raise ValueError(f"a room mesh with hide_ceiling={mesh.hide_ceiling}, not {hide_ceiling}")
+    return polydata(mesh.mesh, patches.area_m2, fields.arrays(), mesh.pairs)
 
 
 def tone_map_log_average_cd_m2(patches: PatchSet, fields: RoomFields) -> float:
@@ -312,12 +345,16 @@ def render_room(
     cam: Camera,
     style: str,
     path: Path | None = None,
+    *,
+    mesh: RoomMesh | None = None,
 ) -> pv.Plotter:
     """Draw one picture; save it to ``path`` if given. Returns the (open) plotter.
 
     style : "natural" | "false_color"
+    mesh : ``room_mesh(patches, cam.hide_ceiling)`` when the caller has it (the views of
+        one solution share it); formed here otherwise
     """
-    pd = room_polydata(patches, fields, cam.hide_ceiling)
+    pd = room_polydata(patches, fields, cam.hide_ceiling, mesh)
     plotter = new_plotter(cam)
     r = scene.render
     log_average = tone_map_log_average_cd_m2(patches, fields)
