@@ -157,7 +157,8 @@ class ServiceSettings(BaseSettings):
         default=0,
         ge=0,
         le=4096,
-        description="Row blocks of such a build; 0: three per Dask worker at submission.",
+        description="Row blocks of such a build; 0: three per Dask worker at submission "
+        "(none, one geometry task, on a cluster of one worker).",
     )
     annual_sensor_chunk: int | None = Field(
         default=None,

@@ -641,7 +641,10 @@ class DaskSlot:
 
     def split_blocks(self, scene) -> int:
         """Row blocks for the scene's form factors: 0 (one geometry task) below
-        ``dask_split_patches`` estimated patches or for other methods than hemisphere."""
+        ``dask_split_patches`` estimated patches, for other methods than hemisphere, and,
+        with ``dask_form_factor_blocks`` 0 (automatic), on a cluster of one worker: there
+        the blocks would run one after the other and only add their own costs (a ray
+        tracer, a file and the assembly each; benchmarks/results/dask.md)."""
         from ..limits import estimate_work
 
         settings = self.ex.settings
@@ -649,7 +652,10 @@ class DaskSlot:
             return 0
         if estimate_work(scene).patches < settings.dask_split_patches:
             return 0
-        return max(1, settings.dask_form_factor_blocks or BLOCKS_PER_WORKER * self.ex.workers())
+        if settings.dask_form_factor_blocks:
+            return settings.dask_form_factor_blocks
+        workers = self.ex.workers()
+        return BLOCKS_PER_WORKER * workers if workers > 1 else 0
 
     def geometry_tasks(self, doc: dict, scene, gkey: str, task: dict, job_dir: Path, run_id: str) -> list:
         """The tasks that build one geometry: [geometry] or [patches, blocks…, geometry]."""
