@@ -55,6 +55,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 KEY = "bench-key-0123456789"
 AUTH = {"Authorization": f"Bearer {KEY}"}
 RESULTS = Path(__file__).resolve().parent / "results" / "dask.md"
+CACHE_ROOTS = {"tmpfs": "/dev/shm" if Path("/dev/shm").is_dir() else None, "disk": None}
+"""Where the shared geometry cache of a run lives: tmpfs (a one-host cluster's cache in
+memory, ``HELIODON_CACHE_DIR=/dev/shm/...``) or the disk (the system's temporary directory)."""
+CACHE = "tmpfs"
+"""The cache of the studies and of the builds' main rows (``--cache``)."""
 FF_PATCH_SIZE_M = 0.076
 """benchmarks/engine_bench.py's patch size for about 50k patches in the furnished office."""
 
@@ -192,8 +197,8 @@ def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, f
     from service.core.config import ServiceSettings
     from service.main import create_app
 
-    with tempfile.TemporaryDirectory() as tmp:
-        settings = ServiceSettings(data_dir=Path(tmp), api_keys=KEY, **settings_kw)
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory(dir=CACHE_ROOTS[CACHE]) as cache:
+        settings = ServiceSettings(data_dir=Path(tmp), api_keys=KEY, cache_dir=Path(cache), **settings_kw)
         with TestClient(create_app(settings)) as c:
             jobs = [p.pid for p in multiprocessing.active_children() if "job" in p.name]
             if pin and settings.executor == "local":  # the job worker processes: one core each
@@ -239,7 +244,9 @@ def build_local(doc: dict, pin: bool) -> tuple[float, dict]:
     """Wall time [s] of build_geometry in this process pinned to one CPU, and its stages."""
     from engine.pipeline import build_geometry
     from engine.scene import Scene
+    from service.worker import steady_malloc
 
+    steady_malloc()  # as the local executor's worker does at its start
     everything = os.sched_getaffinity(0)
     if pin:
         pin_process(os.getpid(), {min(everything)})
@@ -254,23 +261,25 @@ def build_local(doc: dict, pin: bool) -> tuple[float, dict]:
     return wall, {"patches": art.patches.n_patches, "nnz": art.form_factors.matrix.nnz, **art.build_seconds}
 
 
-def build_on_dask(address: str, doc: dict, blocks: int) -> tuple[float, dict]:
+def build_on_dask(address: str, doc: dict, blocks: int, cache_root: str | None) -> tuple[float, dict]:
     """Wall time [s] from submitting the scene's geometry tasks (``blocks`` row blocks, 0:
-    one geometry task) to the artefact in the shared cache; compute seconds per task kind."""
+    the executor's automatic choice, -1: one geometry task) to the artefact in the shared
+    cache (a fresh directory under ``cache_root``); compute seconds per task kind."""
     from engine.cache import geometry_key
     from engine.scene import Scene
     from service.core.config import ServiceSettings
     from service.executors.dask import RUN_FILE, DaskExecutor
     from service.metrics import ServiceMetrics
 
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory(dir=cache_root) as cache:
         settings = ServiceSettings(
             data_dir=Path(tmp),
             api_keys=KEY,
             executor="dask",
             dask_address=address,
-            dask_split_patches=1 if blocks else 10**12,
-            dask_form_factor_blocks=blocks,
+            cache_dir=Path(cache),
+            dask_split_patches=1 if blocks >= 0 else 10**12,
+            dask_form_factor_blocks=max(0, blocks),
         )
         ex = DaskExecutor(settings, ServiceMetrics())
         slot = ex.slots(1)[0]
@@ -334,7 +343,9 @@ def block_alone(doc: dict, part: str, cpu: int | None) -> tuple[float, float]:
     patches built before, untimed."""
     from engine.pipeline import form_factor_rows, geometry_patches
     from engine.scene import Scene
+    from service.worker import steady_malloc
 
+    steady_malloc()  # as a worker does
     if cpu is not None:
         pin_process(os.getpid(), {cpu})
     scene = Scene.model_validate(doc)
@@ -370,6 +381,109 @@ def blocks_alone(doc: dict, pin: bool) -> list[tuple[str, float, float]]:
     return out
 
 
+# ------------------------------------------------------------------ the report's tables
+
+
+FRESH_WRITE_MB = 256
+"""Size of the file ``fresh_writes`` writes [MB]."""
+
+
+def fresh_writes(mb: int = FRESH_WRITE_MB) -> list[tuple[str, float, float]]:
+    """(where, wall [s], CPU [s]) of writing a new ``mb`` MB file to the disk (the system's
+    temporary directory) and to tmpfs (/dev/shm), then deleting it: what the shared
+    cache's files cost on this machine. On this VM (a Firecracker guest) memory the host
+    has not backed yet costs a host-side fault on first touch, so a new file's page cache
+    costs far more CPU on some runs than on others (the host takes freed pages back after
+    a while)."""
+    block = os.urandom(2**20)
+    out = []
+    for where, root in (("disk", None), ("tmpfs", CACHE_ROOTS["tmpfs"])):
+        if where == "tmpfs" and root is None:
+            continue
+        with tempfile.NamedTemporaryFile(dir=root) as fh:
+            t, c = time.perf_counter(), time.process_time()
+            for _ in range(mb):
+                fh.write(block)
+            fh.flush()
+            out.append((where, time.perf_counter() - t, time.process_time() - c))
+    return out
+
+
+def build_lines(doc: dict, info: dict, builds: list, writes: list) -> list[str]:
+    """The 50k build's table and ratios (builds: the one-process row, then Dask's; info:
+    the one-process build's patches and non-zeros)."""
+    base = builds[0][1]
+    by = {name: (t, cpu) for name, t, _, cpu in builds}
+
+    def find(n: int, cache: str, split: bool) -> tuple[float, dict] | None:
+        for name, value in by.items():
+            if name.startswith(f"Dask, {n} worker(s)") and name.endswith(f"cache on {cache}"):
+                if ("row block" in name) == split:
+                    return value
+        return None
+
+    lines = [
+        f"## A {info['patches']}-patch form-factor build "
+        f"({doc['settings'].get('rays_per_patch', 'default')} rays per patch, {info['nnz']:,} non-zeros)",
+        "",
+        "Wall: submission to the artefact in the shared cache (Dask) or build_geometry's call "
+        "(one process: the local executor's worker keeps the artefact in memory and writes no "
+        "file). Task compute [s]: the longest task of each kind from Dask's task stream "
+        "(patches: the patch build; block: one row block's rays; geometry: the assembly, the "
+        "sensor rays and the write; transfer: the longest copy of a block). CPU [s]: the CPU "
+        "time each worker process used during the build. One worker: the executor's own "
+        "choice (one geometry task), and three row blocks stated for comparison.",
+        "",
+        "| where | wall [s] | vs one process | task compute [s] | CPU per worker [s] |",
+        "|---|---:|---:|---|---|",
+        *[
+            f"| {name} | {t:.1f} | {t / base:.2f} × | "
+            + ", ".join(f"{k} {v:.1f}" for k, v in parts.items() if isinstance(v, float))
+            + " | "
+            + (", ".join(f"{v:.1f}" for v in cpu.values()) or "—")
+            + " |"
+            for name, t, parts, cpu in builds
+        ],
+        "",
+    ]
+    for cache in ("tmpfs", "disk"):
+        one, two = find(1, cache, False), find(2, cache, True)
+        if one is None or two is None:
+            continue
+        lines += [
+            f"Cache on {cache}: Dask's overhead at one worker {100 * (one[0] / base - 1):+.0f} % "
+            f"(target < 10 %); speed-up from one worker to two {one[0] / two[0]:.2f} × "
+            f"(target ≥ 1.7 ×); in CPU time, one worker against the busier of two: "
+            f"{sum(one[1].values()) / max(two[1].values()):.2f} ×.",
+            "",
+        ]
+    if writes:
+        lines += [
+            f"Writing a new {FRESH_WRITE_MB} MB file on this machine (the cost behind the cache's "
+            "files; this VM backs fresh guest memory on first touch, so it varies run to run): "
+            + "; ".join(f"{where} {wall:.2f} s wall, {cpu:.2f} s CPU" for where, wall, cpu in writes)
+            + ". A split build writes its blocks (12 B per non-zero) and the artefact once; "
+            "the one-geometry-task build writes the whole artefact.",
+            "",
+        ]
+    return lines
+
+
+def alone_lines(alone: list) -> list[str]:
+    return [
+        "### One row block's rays outside Dask (engine.pipeline.form_factor_rows)",
+        "",
+        "Each in a fresh process pinned to one CPU, the patches built before and not timed. "
+        "CPU time is what the block costs; wall above CPU is time the process waited for a CPU "
+        "(other processes on this shared machine, or the other half on the other CPU).",
+        "",
+        "| rows | wall [s] | CPU [s] |",
+        "|---|---:|---:|",
+        *[f"| {name} | {wall:.1f} | {cpu:.1f} |" for name, wall, cpu in alone],
+        "",
+    ]
+
+
 # ------------------------------------------------------------------ main
 
 
@@ -391,7 +505,22 @@ def main() -> int:
         "--office-variants", type=int, default=None, help="variants of the office study (default: half)"
     )
     ap.add_argument("--no-pin", action="store_true", help="leave every worker on every CPU")
+    ap.add_argument(
+        "--cache",
+        choices=sorted(CACHE_ROOTS),
+        default="tmpfs",
+        help="where the studies' and the builds' shared geometry cache lives (the builds also run on disk)",
+    )
+    ap.add_argument(
+        "--parts",
+        default="small,office,build,alone",
+        help="comma-separated parts to run (development): small, office, build, alone",
+    )
     args = ap.parse_args()
+    global CACHE
+    CACHE = args.cache
+    parts_run = set(args.parts.split(","))
+    which_studies = [w for w in STUDIES if w in parts_run]
     pin = not args.no_pin
     repeats = args.repeats or (1 if args.quick else 3)
     variants = args.variants or (10 if args.quick else 20)
@@ -411,8 +540,6 @@ def main() -> int:
         if address is None:
             return {"executor": "local", "job_workers": 1}
         kw = {"executor": "dask", "dask_address": address, "job_workers": 1}
-        if which == "office":  # its geometry in row blocks (3,100 patches)
-            kw |= {"dask_split_patches": 1000, "dask_form_factor_blocks": BLOCKS_PER_WORKER * n}
         return kw
 
     studies = {
@@ -425,21 +552,23 @@ def main() -> int:
                 ),
             )
         ]
-        for which in STUDIES
+        for which in which_studies
     }
-    for which in STUDIES:
+    for which in which_studies:
         print(f"local: {which} study {studies[which][0][2]:.2f} s", file=sys.stderr, flush=True)
-    local_ff = build_local(doc, pin)
-    stages = {"patches": local_ff[1]["patches_s"], "ff": local_ff[1]["form_factors_s"]}
-    builds = [
-        (
-            "one process (the local executor's worker)",
-            local_ff[0],
-            stages | {"sensor rays": local_ff[1]["sensor_rays_s"]},
-            {},
+    builds, local_ff = [], None
+    if "build" in parts_run:
+        local_ff = build_local(doc, pin)
+        stages = {"patches": local_ff[1]["patches_s"], "ff": local_ff[1]["form_factors_s"]}
+        builds.append(
+            (
+                "one process (the local executor's worker)",
+                local_ff[0],
+                stages | {"sensor rays": local_ff[1]["sensor_rays_s"]},
+                {},
+            )
         )
-    ]
-    print(f"local: 50k build {local_ff[0]:.1f} s {local_ff[1]}", file=sys.stderr, flush=True)
+        print(f"local: 50k build {local_ff[0]:.1f} s {local_ff[1]}", file=sys.stderr, flush=True)
     limits = {}
     for n in (1, 2):
         with local_cluster(n) as lc:
@@ -449,7 +578,7 @@ def main() -> int:
                 cl.run(warm_worker)
                 limits = cl.run(thread_limits)
                 cl.get_task_stream(start=time.time())  # the scheduler records tasks from now on
-            for which in STUDIES:
+            for which in which_studies:
                 kw = study_settings(which, n, lc.scheduler_address)
                 studies[which].append(
                     (
@@ -464,16 +593,26 @@ def main() -> int:
                     )
                 )
                 print(f"Dask {n}: {which} study {studies[which][-1][2]:.2f} s", file=sys.stderr, flush=True)
-            for blocks in (0, BLOCKS_PER_WORKER) if n == 1 else (BLOCKS_PER_WORKER * n,):
+            plan = (
+                [(0, CACHE), (0, "disk"), (BLOCKS_PER_WORKER, CACHE)] if n == 1 else [(0, CACHE), (0, "disk")]
+            )
+            for blocks, where in plan if "build" in parts_run else []:
                 with distributed.Client(lc.scheduler_address, set_as_default=False) as cl:
                     before = cl.run(cpu_seconds)
-                    wall, parts = build_on_dask(lc.scheduler_address, doc, blocks)
+                    wall, parts = build_on_dask(lc.scheduler_address, doc, blocks, CACHE_ROOTS[where])
                     after = cl.run(cpu_seconds)
                 cpu = {w: after[w] - before[w] for w in sorted(after)}
-                what = "one geometry task" if not blocks else f"{blocks} row block(s)"
-                builds.append((f"Dask, {n} worker(s), {what}", wall, parts, cpu))
-                print(f"Dask {n}, {what}: {wall:.1f} s {parts} cpu {cpu}", file=sys.stderr, flush=True)
-    alone = blocks_alone(doc, pin)
+                what = (
+                    f"{blocks} row block(s)"
+                    if blocks
+                    else (f"{BLOCKS_PER_WORKER * n} row block(s)" if n > 1 else "one geometry task")
+                )
+                builds.append((f"Dask, {n} worker(s), {what}, cache on {where}", wall, parts, cpu))
+                print(
+                    f"Dask {n}, {what}, {where}: {wall:.1f} s {parts} cpu {cpu}", file=sys.stderr, flush=True
+                )
+    alone = blocks_alone(doc, pin) if "alone" in parts_run else []
+    writes = fresh_writes() if "build" in parts_run else []
     print(f"blocks alone: {alone}", file=sys.stderr, flush=True)
     load_after = os.getloadavg()
 
@@ -539,46 +678,14 @@ def main() -> int:
         "their compute time (Dask's task stream); rest = wall − own time ÷ workers − geometry: "
         "scheduling, transfers, the service's own work. The local executor runs a study in one "
         "worker process, so a second local worker does not speed up one study. The office "
-        "study's geometry is built on Dask in three row blocks per worker (dask_split_patches "
-        "1000). Workers' CPU: the CPU time of the worker processes during the study (the local "
+        "study's geometry (3,100 patches, below dask_split_patches) is one geometry task on "
+        "Dask, as the local worker builds it inside its job. The shared geometry "
+        f"cache of the Dask runs is on {CACHE} (``--cache``). Workers' CPU: the CPU time of the worker processes during the study (the local "
         "executor's job worker; every Dask worker, its own threads included).",
         "",
-        *study_lines("small"),
-        *study_lines("office"),
-        f"## A {local_ff[1]['patches']}-patch form-factor build "
-        f"({doc['settings'].get('rays_per_patch', 'default')} rays per patch, {local_ff[1]['nnz']:,} non-zeros)",
-        "",
-        "Wall: submission to the artefact in the shared cache (Dask) or build_geometry's call "
-        "(one process). Task compute [s]: the longest task of each kind from Dask's task "
-        "stream (patches: the patch build; block: one row block's rays; geometry: the "
-        "assembly, the sensor rays and the write; transfer: the longest copy of a block to "
-        "the assembling worker). CPU [s]: the CPU time each worker process used during the build.",
-        "",
-        "| where | wall [s] | vs one process | task compute [s] | CPU per worker [s] |",
-        "|---|---:|---:|---|---|",
-        *[
-            f"| {name} | {t:.1f} | {t / builds[0][1]:.2f} × | "
-            + ", ".join(f"{k} {v:.1f}" for k, v in parts.items())
-            + " | "
-            + (", ".join(f"{v:.1f}" for v in cpu.values()) or "—")
-            + " |"
-            for name, t, parts, cpu in builds
-        ],
-        "",
-        f"Speed-up from one worker to two (row blocks): {builds[2][1] / builds[3][1]:.2f} ×; in CPU "
-        f"time, the busier of two workers against one: {sum(builds[2][3].values()) / max(builds[3][3].values()):.2f} ×; "
-        f"Dask's one-task build against one process: {100 * (builds[1][1] / builds[0][1] - 1):+.0f} %.",
-        "",
-        "### One row block's rays outside Dask (engine.pipeline.form_factor_rows)",
-        "",
-        "Each in a fresh process pinned to one CPU, the patches built before and not timed. "
-        "CPU time is what the block costs; wall above CPU is time the process waited for a CPU "
-        "(other processes on this shared machine, or the other half on the other CPU).",
-        "",
-        "| rows | wall [s] | CPU [s] |",
-        "|---|---:|---:|",
-        *[f"| {name} | {wall:.1f} | {cpu:.1f} |" for name, wall, cpu in alone],
-        "",
+        *(line for which in which_studies for line in study_lines(which)),
+        *(build_lines(doc, local_ff[1], builds, writes) if builds else []),
+        *(alone_lines(alone) if alone else []),
     ]
     text = "\n".join(lines)
     print(text)
