@@ -121,18 +121,23 @@ def study(n: int, which: str = "small") -> dict:
 
 
 def warm_scene() -> dict:
-    """A scene of another geometry (seed) than the study's: warms, leaves no cache entry
-    the study could use."""
-    from service.examples import small_room
+    """The office example at draft and another seed: its pictures are the study's (the
+    same views, styles and map), so a worker that solved it has imported VTK, made its
+    EGL window and drawn every kind of picture; its geometry (another seed, other
+    patches) leaves no cache entry the study could use. (The small example room writes
+    no pictures: a worker warmed by it paid 1.5-2.5 s of CPU more on its first office
+    item, measured, once per worker: two workers paid it twice, in parallel.)"""
+    import json
 
-    return small_room(settings={"seed": 99, "quality": "draft"})
+    doc = json.loads(OFFICE.read_text(encoding="utf-8"))
+    return doc | {"settings": {**doc.get("settings", {}), "seed": 99, "quality": "draft"}}
 
 
 def warm_worker() -> None:
     """Run on every Dask worker before timing (what the local run's warm-up job does for
-    its one worker): a solve and its files, pictures included, so that no worker imports
-    VTK or starts its renderer inside a timed study (2.5-3 s of CPU on the first picture,
-    measured: without this only the worker that ran the warm-up job was warm)."""
+    its one worker): a solve of ``warm_scene`` and its files, pictures included, so that
+    no worker imports VTK or starts its renderer inside a timed study (without this only
+    the worker that ran the warm-up job was warm)."""
     from engine.pipeline import simulate
     from engine.scene import load_scene
     from service.artifacts import write_artifacts
