@@ -1,29 +1,35 @@
 """The Dask executor against the local one (issue 12; prints tables, never asserts times).
 
     python benchmarks/dask_bench.py [--quick] [--repeats 3] [--variants 20] [--rays N] [--no-pin]
+        [--cache tmpfs|disk] [--parts small,office,build,alone]
 
 1. **Two studies** of ``--variants`` wall reflectances, one geometry each: the small
    example room (draft, seed 0: 25-33 ms items, the fixed per-item cost) and
-   examples/sidelit_office.json at its own default quality (a realistic item: 2.8 s of
-   CPU, pictures included); on the local executor (one worker process) and on Dask with
-   one and two workers (the office's geometry in three row blocks per worker; the items
-   grouped into tasks by their estimated cost, service.batches.consecutive_tasks). Wall
-   time: the job record's, submission to end (the client polls every ``POLL_S``); service
-   and cluster started, and every worker warmed by a solve with its files (pictures
-   included); median of ``--repeats``, each on a fresh data directory (so a fresh
-   geometry cache). The Dask rows split the wall time into the item tasks' own time on
-   their workers (/metrics' ``heliodon_dask_task_duration_seconds_sum``) and the rest
-   (scheduling, transfers, the geometry task, the service's own work); every row has the
-   CPU time the worker processes used during the study (all of them, and the busiest):
-   on a loaded machine, where wall time shows contention, CPU time still shows the work.
+   examples/sidelit_office.json at its own default quality (a realistic item: about
+   1.7 s of CPU, pictures included); on the local executor (one worker process) and on
+   Dask with one and two workers (the items grouped into tasks by their estimated cost,
+   service.batches.consecutive_tasks; the office's 3,100 patches are one geometry task,
+   as the local worker builds them inside its job). Wall time: the job record's,
+   submission to end (the client polls every ``POLL_S``); service and cluster started,
+   and every worker (the local one by a warm-up job, each Dask worker by that job and
+   ``warm_worker``) warmed by a solve of ``warm_scene`` with its files, pictures
+   included; median of ``--repeats``, each on a fresh data directory and a fresh shared
+   cache (``--cache``: tmpfs by default, or the disk). The Dask rows split the wall time
+   into the item tasks' own time on their workers (/metrics'
+   ``heliodon_dask_task_duration_seconds_sum``) and the rest (scheduling, transfers, the
+   geometry task, the service's own work); every row has the CPU time the worker
+   processes used during the study (all of them, and the busiest): on a loaded machine,
+   where wall time shows contention, CPU time still shows the work.
 2. **A 50k-patch form-factor build** (``benchmarks/engine_bench.py``'s furnished office at
    ``patch_size_m`` 0.076, its own rays per patch unless ``--rays``): the geometry artefact
-   built in one process (what the local executor's worker does), as one Dask task, and in
-   row blocks on one and two workers (``DaskSlot.geometry_tasks``, as a job submits
-   them), from submission to the artefact in the shared cache; with each task's compute
-   time from Dask's task stream and each worker's CPU time; and one row block's rays
-   outside Dask (each half alone, all rows alone, both halves at once), wall and CPU, to
-   show what a block costs and what waiting for a CPU adds.
+   built in one process (what the local executor's worker does; it writes no file), and
+   on Dask as a job submits it (``DaskSlot.geometry_tasks``: one geometry task on one
+   worker, six row blocks on two; also three blocks on one worker), from submission to
+   the artefact in the shared cache, the cache on tmpfs and on the disk; with each
+   task's compute time from Dask's task stream and each worker's CPU time; what a new
+   file costs on the disk and on tmpfs here (``fresh_writes``: this VM backs fresh
+   memory on first touch); and one row block's rays outside Dask (each half alone, all
+   rows alone, both halves at once), wall and CPU.
 
 **One core per worker.** Every worker process (the local executor's and each Dask
 worker) is pinned to its own CPU (``os.sched_setaffinity``), so a worker is one core, as
