@@ -126,24 +126,29 @@ def study(n: int, which: str = "small") -> dict:
     }
 
 
-def warm_scene() -> dict:
-    """The office example at draft and another seed: its pictures are the study's (the
-    same views, styles and map), so a worker that solved it has imported VTK, made its
-    EGL window and drawn every kind of picture; its geometry (another seed, other
-    patches) leaves no cache entry the study could use. (The small example room writes
-    no pictures: a worker warmed by it paid 1.5-2.5 s of CPU more on its first office
-    item, measured, once per worker: two workers paid it twice, in parallel.)"""
+def warm_scene(which: str = "office") -> dict:
+    """A scene of another geometry (seed) than study ``which``'s that takes its code paths:
+    the office example at draft and seed 99 (its pictures are the study's: the same
+    views, styles and map, so a worker that solved it has imported VTK, made its EGL
+    window and drawn every kind of picture), or the small room at seed 99 (which, like
+    its study, writes no pictures). Its geometry leaves no cache entry the study could
+    use. (A worker warmed by the small room paid 1.5-2.5 s of CPU more on its first
+    office item, measured, once per worker: two workers paid it twice, in parallel.)"""
     import json
 
+    from service.examples import small_room
+
+    if which != "office":
+        return small_room(settings={"seed": 99, "quality": "draft"})
     doc = json.loads(OFFICE.read_text(encoding="utf-8"))
     return doc | {"settings": {**doc.get("settings", {}), "seed": 99, "quality": "draft"}}
 
 
 def warm_worker() -> None:
     """Run on every Dask worker before timing (what the local run's warm-up job does for
-    its one worker): a solve of ``warm_scene`` and its files, pictures included, so that
-    no worker imports VTK or starts its renderer inside a timed study (without this only
-    the worker that ran the warm-up job was warm)."""
+    its one worker): a solve of ``warm_scene()`` (the office) and its files, pictures
+    included, so that no worker imports VTK or starts its renderer inside a timed study
+    (without this only the worker that ran the warm-up job was warm)."""
     from engine.pipeline import simulate
     from engine.scene import load_scene
     from service.artifacts import write_artifacts
@@ -199,7 +204,9 @@ def workers_cpu(settings, jobs: list) -> dict:
         return cl.run(cpu_seconds)
 
 
-def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, float, float, float]:
+def run_study(
+    settings_kw: dict, body: dict, pin: bool, which: str = "office"
+) -> tuple[float, float, float, float, float]:
     """(wall time [s] of one study (its job record: submission to end), its item tasks' own
     time on Dask workers [s], its geometry tasks' compute time [s] (Dask's task stream),
     the CPU time [s] the worker processes used during it, all of them and the busiest)."""
@@ -215,7 +222,7 @@ def run_study(settings_kw: dict, body: dict, pin: bool) -> tuple[float, float, f
             if pin and settings.executor == "local":  # the job worker processes: one core each
                 for k, pid in enumerate(jobs):
                     pin_process(pid, {sorted(os.sched_getaffinity(0))[k % os.cpu_count()]})
-            finish(c, {"scene": warm_scene()})  # worker imports and compiled kernels, untimed
+            finish(c, {"scene": warm_scene(which)})  # worker imports, kernels, renderer: untimed
             before, start, cpu0 = task_seconds(c), time.time(), workers_cpu(settings, jobs)
             wall = finish(c, body)
             inside, cpu1 = task_seconds(c) - before, workers_cpu(settings, jobs)
@@ -442,8 +449,9 @@ def build_lines(doc: dict, info: dict, builds: list, writes: list) -> list[str]:
         "file). Task compute [s]: the longest task of each kind from Dask's task stream "
         "(patches: the patch build; block: one row block's rays; geometry: the assembly, the "
         "sensor rays and the write; transfer: the longest copy of a block). CPU [s]: the CPU "
-        "time each worker process used during the build. One worker: the executor's own "
-        "choice (one geometry task), and three row blocks stated for comparison.",
+        "time each worker process used during the build. One worker: one geometry task (the "
+        "executor's choice: row blocks there would only queue; three blocks measured 25.7 s "
+        "against 24.1 s for one task in the run before this choice, disk cache).",
         "",
         "| where | wall [s] | vs one process | task compute [s] | CPU per worker [s] |",
         "|---|---:|---:|---|---|",
@@ -559,7 +567,10 @@ def main() -> int:
                 "local executor, 1 worker process",
                 1,
                 *median(
-                    [run_study(study_settings(which, None, None), bodies[which], pin) for _ in range(repeats)]
+                    [
+                        run_study(study_settings(which, None, None), bodies[which], pin, which)
+                        for _ in range(repeats)
+                    ]
                 ),
             )
         ]
@@ -597,7 +608,7 @@ def main() -> int:
                         n,
                         *median(
                             [
-                                run_study(kw, bodies[which], pin)
+                                run_study(kw, bodies[which], pin, which)
                                 for _ in range(office_repeats if which == "office" else repeats)
                             ]
                         ),
