@@ -21,8 +21,10 @@ def faults(steady):
     if steady:
         assert steady_malloc()
     start = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(40):
-        a = np.ones(2**19)  # 4 MiB: above 128 KiB, below MALLOC_MMAP_THRESHOLD_BYTES
+    for _ in range(100):
+        # 1 MiB: above 128 KiB, below MALLOC_MMAP_THRESHOLD_BYTES, and below the 4 MiB from
+        # which numpy advises transparent huge pages (a huge page is one fault for 512)
+        a = np.ones(2**17)
         del a
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - start
 
@@ -37,9 +39,7 @@ def test_steady_malloc_reuses_freed_arrays_under_the_nannys_trim_threshold():
         [sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True, cwd=ROOT
     )
     before, after = json.loads(out.stdout.strip().splitlines()[-1])
-    # 40 fresh 4 MiB mappings, each faulted in anew without the setting (measured here:
-    # 514 faults per array, the kernel mapping some pages two at a time)
-    assert before >= 40 * 256
+    # 100 fresh 1 MiB mappings (256 pages each), each faulted in anew without the setting
+    assert before >= 100 * 128
     # with it, the first array's pages are faulted once and then reused from the heap
-    # (measured: 487 in all, against 986 in a process started without the variable)
     assert after < before / 20
