@@ -738,8 +738,9 @@ class DaskSlot:
         return [light, *sliced, *counts, schedule, *parts], {"annual": [light, schedule, *parts]}
 
     def _submit(self, task: dict, job_dir: Path, run_id: str) -> tuple[list, list, list[list[int]]]:
-        """The geometry tasks (per distinct geometry) and the item tasks, in one call: the
-        items of one geometry in consecutive runs of about ``TASK_TARGET_S`` of estimated
+        """The geometry tasks (per distinct geometry; none for an adaptive mesh, which
+        builds its own) and the item tasks, in one call: the items of one geometry in
+        consecutive runs of about ``TASK_TARGET_S`` of estimated
         work each (``item_costs``), an annual item alone. Returns (geometry futures, item
         task futures, the item indices of each item task)."""
         settings, client = self.ex.settings, self.ex.client
@@ -755,6 +756,9 @@ class DaskSlot:
                     groups[f"annual-{k}"].append(k)
                     continue
                 gkey, scene = grouping.key(item["scene"])
+                if scene.settings.mesh == "adaptive":  # its own mesh: no uniform geometry to build
+                    groups[f"adaptive-{gkey}"].append(k)
+                    continue
                 if gkey not in geometry:
                     geometry[gkey] = self.geometry_tasks(item["scene"], scene, gkey, task, job_dir, run_id)
                 deps[k] = geometry[gkey][-1]

@@ -143,6 +143,30 @@ def test_same_numbers_as_local_and_geometry_built_once(cluster, tmp_path):
         assert "geometry_cache_hit" in item["result"]["timings_s"], item["result"]["timings_s"]
 
 
+@pytest.mark.skipif(not HAVE_PIPELINE, reason="engine.pipeline is not on main yet")
+def test_adaptive_mesh_job_builds_no_uniform_geometry(cluster, tmp_path):
+    """settings.mesh = "adaptive" meshes the scene itself: on Dask no geometry task runs
+    (nothing in the shared cache, no build counted) and the result equals the local
+    executor's bit for bit."""
+    scene = small_room(settings={"seed": 5, "quality": "draft", "mesh": "adaptive", "patch_size_m": 1.0})
+    results, notes = {}, {}
+    for executor in ("local", "dask"):
+        data = tmp_path / executor
+        if executor == "local":
+            app = TestClient(create_app(make_settings(data, simulate=REAL)))
+        else:
+            app = dask_app(cluster, data, simulate=REAL)
+        with app as c:
+            job = wait_for(c, submit(c, {"scene": scene})["id"], AUTH_A, timeout_s=120)
+            assert job["state"] == "succeeded", job["error"]
+            results[executor] = c.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"]
+            notes[executor] = job["note"]
+    assert results["dask"][0]["result"]["mesh"]["kind"] == "adaptive"
+    assert comparable(results["local"][0]["result"]) == comparable(results["dask"][0]["result"])
+    assert "0 geometry build(s)" in notes["dask"], notes["dask"]
+    assert not list((tmp_path / "dask" / "geometry-cache").glob("*.npz"))
+
+
 def test_worker_killed_mid_study_is_retried_elsewhere(cluster, tmp_path):
     with dask_app(cluster, tmp_path) as c:
         job = submit(c, study("sleep:1", 6))
