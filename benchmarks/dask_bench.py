@@ -665,7 +665,8 @@ def main() -> int:
             "",
         ]
 
-    loaded = max(*load_before, *load_after) > (os.cpu_count() or 1)
+    # the 1-minute averages: the 15-minute one remembers work done before the benchmark
+    loaded = max(load_before[0], load_after[0]) > (os.cpu_count() or 1)
     lines = [
         "# The Dask executor against the local one (benchmarks/dask_bench.py)",
         "",
