@@ -31,7 +31,6 @@ import json
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.adaptive_error_split import errors_pct  # noqa: E402
+from benchmarks.adaptive_error_split import errors_pct, noise_rms_pct, simulate_runs  # noqa: E402
 from benchmarks.engine_bench import in_child, peak_rss_mib  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "adaptive_cost.md"
@@ -66,7 +65,6 @@ def run_case(
     """In a child: ``simulate`` ``repeats`` times; times [s], counts, sensors, peak RSS."""
     import dataclasses
 
-    from engine.pipeline import simulate
     from engine.scene import load_scene
 
     if exhaustive:
@@ -77,11 +75,7 @@ def run_case(
     doc = SCENES[make]()
     doc["settings"] = {**doc.get("settings", {}), "mesh": mesh, **(settings or {})}
     scene = load_scene(doc)
-    times, sol = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        sol = simulate(scene)
-        times.append(time.perf_counter() - t)
+    times, sol = simulate_runs(scene, repeats)
     d = sol.document
     return {
         "time_s": statistics.median(times),
@@ -127,7 +121,7 @@ def main() -> None:
         print(make, flush=True)
         ref = reference(make)
         truth = np.asarray(ref["sensors"])
-        ref_noise = 100 * float(np.sqrt(np.mean(np.asarray(ref["noise"]) ** 2)) / truth.mean())
+        ref_noise = noise_rms_pct(ref["noise"], truth)
         cases = [("uniform", "uniform", False), ("adaptive (clustered linking)", "adaptive", False)]
         if args.exhaustive:
             cases.append(("adaptive, exhaustive linking (before)", "adaptive", True))

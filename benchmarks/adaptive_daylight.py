@@ -25,7 +25,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.adaptive_error_split import errors_pct  # noqa: E402
+from benchmarks.adaptive_error_split import errors_pct, noise_rms_pct, simulate_runs  # noqa: E402
 from benchmarks.engine_bench import in_child, load_line  # noqa: E402
 from tests.engine.hierarchical.test_adaptive_daylight import CLEAR  # noqa: E402
 
@@ -51,18 +50,13 @@ REFERENCE = {"quality": "high", "patch_size_m": 0.125}
 
 def run_case(sky: str, settings: dict, repeats: int) -> dict:
     """In a child: ``simulate`` ``repeats`` times; times [s], counts, sensors, balance."""
-    from engine.pipeline import simulate
     from engine.rooms import sidelit_office
     from engine.scene import load_scene
 
     doc = sidelit_office(sky=SKIES[sky])
     doc["settings"] = {**doc["settings"], **settings}
     scene = load_scene(doc)
-    times, sol = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        sol = simulate(scene)
-        times.append(time.perf_counter() - t)
+    times, sol = simulate_runs(scene, repeats)
     d = sol.document
     return {
         "time_s": statistics.median(times),
@@ -96,7 +90,7 @@ def main() -> None:
         print(sky, flush=True)
         ref = in_child(run_case, sky, REFERENCE, 1)
         truth = np.asarray(ref["sensors"])
-        ref_noise = 100 * float(np.sqrt(np.mean(np.asarray(ref["noise"]) ** 2)) / truth.mean())
+        ref_noise = noise_rms_pct(ref["noise"], truth)
         lines += [
             f"## {sky}",
             "",

@@ -71,6 +71,22 @@ def errors_pct(lx, truth) -> tuple[float, float]:
     return 100 * float(e.max()), 100 * float(np.sqrt(np.mean(e**2)))
 
 
+def noise_rms_pct(noise_lx, truth) -> float:
+    """rms of a run's own noise estimate (per sensor [lx]) over truth's mean [%]."""
+    return 100 * float(np.sqrt(np.mean(np.asarray(noise_lx) ** 2)) / np.mean(truth))
+
+
+def simulate_runs(scene, repeats: int) -> tuple[list[float], object]:
+    """``engine.pipeline.simulate(scene)`` ``repeats`` times: (wall time of each [s], the
+    last Solution)."""
+    times, sol = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        sol = simulate(scene)
+        times.append(time.perf_counter() - t)
+    return times, sol
+
+
 def engine_table(scene, pts, nrm, truth, quick: bool) -> list[str]:
     cases = [(f"uniform {50 / 2**k:g} cm", {"mesh": "uniform", "uniform_level": k}) for k in (1, 2, 3)]
     cases += [

@@ -33,7 +33,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.adaptive_error_split import errors_pct  # noqa: E402
+from benchmarks.adaptive_error_split import errors_pct, noise_rms_pct, simulate_runs  # noqa: E402
 from benchmarks.engine_bench import in_child, load_line, peak_rss_mib  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "adaptive_floor.md"
@@ -77,15 +76,10 @@ def floor_document(settings: dict) -> dict:
 
 def run_case(settings: dict, repeats: int) -> dict:
     """In a child: ``simulate`` the floor ``repeats`` times with ``settings``."""
-    from engine.pipeline import simulate
     from engine.scene import Scene
 
     scene = Scene.model_validate(floor_document(settings))
-    times, sol = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        sol = simulate(scene)
-        times.append(time.perf_counter() - t)
+    times, sol = simulate_runs(scene, repeats)
     grid = sol.sensors[0]
     return {
         "time_s": statistics.median(times),
@@ -142,7 +136,7 @@ def main() -> None:
             return
     ref = np.load(REFERENCE)
     truth = ref["illuminance_lx"]
-    ref_noise = 100 * float(np.sqrt(np.mean(ref["noise_lx"] ** 2)) / truth.mean())
+    ref_noise = noise_rms_pct(ref["noise_lx"], truth)
     repeats = 1 if args.quick else REPEATS
     uniform = QUICK_UNIFORM_M if args.quick else UNIFORM_M
     adaptive = QUICK_ADAPTIVE if args.quick else ADAPTIVE
@@ -187,7 +181,7 @@ def main() -> None:
         lx = np.asarray(r["sensors"])
         w, rms = errors_pct(lx, truth)
         mean = 100 * (lx.mean() / truth.mean() - 1)
-        noise = 100 * float(np.sqrt(np.mean(np.asarray(r["noise"]) ** 2)) / truth.mean())
+        noise = noise_rms_pct(r["noise"], truth)
         c = r["counts"]
         links = f"{c['links']:,} + {c['cluster_links']:,}" if "links" in c else "–"
         roots = f"{c['root_elements']:,}" if "root_elements" in c else "–"

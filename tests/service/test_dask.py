@@ -50,6 +50,13 @@ def dask_app(cluster, data_dir, **overrides):
     return TestClient(create_app(settings))
 
 
+def engine_app(executor: str, cluster, data_dir):
+    """A service on the real engine, on the local executor or on ``cluster``."""
+    if executor == "local":
+        return TestClient(create_app(make_settings(data_dir, simulate=REAL)))
+    return dask_app(cluster, data_dir, simulate=REAL)
+
+
 def submit(c, body) -> dict:
     r = c.post("/v1/jobs", json=body, headers=AUTH_A)
     assert r.status_code == 202, r.text
@@ -95,12 +102,7 @@ def test_same_numbers_as_local_and_geometry_built_once(cluster, tmp_path):
     }
     results = {}
     for executor in ("local", "dask"):
-        data = tmp_path / executor
-        if executor == "local":
-            app = TestClient(create_app(make_settings(data, simulate=REAL)))
-        else:
-            app = dask_app(cluster, data, simulate=REAL)
-        with app as c:
+        with engine_app(executor, cluster, tmp_path / executor) as c:
             single = wait_for(c, submit(c, {"scene": scene})["id"], AUTH_A, timeout_s=120)
             many = wait_for(c, submit(c, batch)["id"], AUTH_A, timeout_s=120)
             assert single["state"] == many["state"] == "succeeded", (
@@ -151,12 +153,7 @@ def test_adaptive_mesh_job_builds_no_uniform_geometry(cluster, tmp_path):
     scene = small_room(settings={"seed": 5, "quality": "draft", "mesh": "adaptive", "patch_size_m": 1.0})
     results, notes = {}, {}
     for executor in ("local", "dask"):
-        data = tmp_path / executor
-        if executor == "local":
-            app = TestClient(create_app(make_settings(data, simulate=REAL)))
-        else:
-            app = dask_app(cluster, data, simulate=REAL)
-        with app as c:
+        with engine_app(executor, cluster, tmp_path / executor) as c:
             job = wait_for(c, submit(c, {"scene": scene})["id"], AUTH_A, timeout_s=120)
             assert job["state"] == "succeeded", job["error"]
             results[executor] = c.get(f"/v1/jobs/{job['id']}/result", headers=AUTH_A).json()["items"]
